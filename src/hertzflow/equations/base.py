@@ -1,0 +1,19 @@
+"""Equation sets and their registry.
+
+An equation set is a small pytree object with pure functions on state arrays
+whose first axis is the variable (``q[i]`` is a field on the grid):
+``to_primitive``, ``to_conserved``, ``flux(q, axis)``, ``signal_speeds(q, axis)``,
+``source(q)``, ``admissible_min(q)`` and named ``conserved_names`` /
+``primitive_names`` (Trixi.jl style).
+"""
+from __future__ import annotations
+
+EQUATIONS: dict[str, type] = {}
+
+
+def register_equations(name: str):
+    def deco(cls):
+        EQUATIONS[name] = cls
+        return cls
+
+    return deco

@@ -1,0 +1,140 @@
+"""Compaction-modified Euler equations (model.md section 1), in 1, 2 or 3 D.
+
+    d rho/dt     + div(rho u)             = 0
+    d(rho u)/dt  + div(rho u u + p I)     = rho g
+    dE/dt        + div((E + p) u)         = rho u.g        (energy = "full")
+
+Barotropic: ``p = p_c(rho)`` from the contact energy.  Full: Mie-Gruneisen
+``p = p_c + Gamma rho (e - e_c)``; an ideal gas is the case ``e_c = 0``.
+Pressure and sound speed come from the energy by autodiff (``materials.thermo``).
+Conserved ``q = (rho, rho u_1..u_d[, E])``; primitive ``w = (rho, u_1..u_d[, p])``.
+"""
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+from ..materials import thermo
+from ..pytree import pytree_dataclass, static
+from .base import register_equations
+
+
+@register_equations("compaction_euler")
+@pytree_dataclass
+class CompactionEuler:
+    material: object
+    gravity: tuple = (0.0,)
+    dim: int = static(1)
+    energy: str = static("barotropic")
+    #: compile the gravity source in (the value itself is traced)
+    gravity_on: bool = static(False)
+
+    # -- layout -----------------------------------------------------------
+    @property
+    def full(self) -> bool:
+        return self.energy == "full"
+
+    @property
+    def nvar(self) -> int:
+        return 1 + self.dim + (1 if self.full else 0)
+
+    @property
+    def conserved_names(self):
+        axes = "xyz"[: self.dim]
+        return ("density",) + tuple(f"momentum_{a}" for a in axes) + (("total_energy",) if self.full else ())
+
+    @property
+    def primitive_names(self):
+        axes = "xyz"[: self.dim]
+        return ("density",) + tuple(f"velocity_{a}" for a in axes) + (("pressure",) if self.full else ())
+
+    # -- thermodynamics ---------------------------------------------------
+    def _internal_energy(self, q):
+        rho = q[0]
+        kinetic = sum(q[1 + a] * q[1 + a] for a in range(self.dim)) / (2.0 * rho)
+        return (q[self.dim + 1] - kinetic) / rho
+
+    def pressure_and_c2(self, rho, e=None):
+        """``(p, c^2)`` from density (and specific internal energy if full)."""
+        if self.full:
+            return thermo.sound_speed_squared(self.material, rho, e)
+        return thermo.cold_pressure_and_stiffness(self.material, rho)
+
+    def pressure(self, q):
+        rho = q[0]
+        if self.full:
+            return thermo.pressure(self.material, rho, self._internal_energy(q))
+        return thermo.cold_pressure(self.material, rho)
+
+    def sound_speed(self, q):
+        rho = q[0]
+        e = self._internal_energy(q) if self.full else None
+        _, c2 = self.pressure_and_c2(rho, e)
+        return jnp.sqrt(jnp.maximum(c2, 0.0))
+
+    def contact_pressure(self, q):
+        return thermo.cold_pressure(self.material, q[0])
+
+    # -- variables --------------------------------------------------------
+    def to_primitive(self, q):
+        rho = q[0]
+        inv = 1.0 / rho
+        vel = [q[1 + a] * inv for a in range(self.dim)]
+        out = [rho, *vel]
+        if self.full:
+            out.append(self.pressure(q))
+        return jnp.stack(out)
+
+    def to_conserved(self, w):
+        rho = w[0]
+        vel = [w[1 + a] for a in range(self.dim)]
+        out = [rho, *[rho * v for v in vel]]
+        if self.full:
+            e = thermo.internal_energy(self.material, rho, w[self.dim + 1])
+            out.append(rho * (e + 0.5 * sum(v * v for v in vel)))
+        return jnp.stack(out)
+
+    # -- fluxes -----------------------------------------------------------
+    def flux(self, q, axis: int):
+        """Physical flux along ``axis`` (0 = x)."""
+        rho = q[0]
+        un = q[1 + axis] / rho
+        p = self.pressure(q)
+        out = [q[1 + axis]]
+        for a in range(self.dim):
+            f = q[1 + a] * un
+            out.append(f + p if a == axis else f)
+        if self.full:
+            out.append((q[self.dim + 1] + p) * un)
+        return jnp.stack(out)
+
+    def signal_speeds(self, q, axis: int):
+        """Slowest and fastest signal speeds ``(u_n - c, u_n + c)``."""
+        un = q[1 + axis] / q[0]
+        c = self.sound_speed(q)
+        return un - c, un + c
+
+    def max_speed(self, q, axis: int):
+        un = q[1 + axis] / q[0]
+        return jnp.abs(un) + self.sound_speed(q)
+
+    def source(self, q):
+        """Gravity: ``(0, rho g, rho u.g)``."""
+        rho = q[0]
+        out = [jnp.zeros_like(rho)] + [rho * self.gravity[a] for a in range(self.dim)]
+        if self.full:
+            out.append(sum(q[1 + a] * self.gravity[a] for a in range(self.dim)))
+        return jnp.stack(out)
+
+    def admissible(self, q):
+        """True where the state is physical: rho > 0, alpha <= 1 for grains,
+        non-negative thermal energy ``e - e_c`` in the full variant (a relative
+        round-off allowance keeps cold states, ``e = e_c``, admissible)."""
+        rho = q[0]
+        ok = rho > 0.0
+        if hasattr(self.material, "critical_volume_fraction"):
+            ok = ok & (rho <= self.material.grain_density)
+        if self.full:
+            e = self._internal_energy(q)
+            ec = self.material.cold_energy(rho)
+            ok = ok & (e - ec >= -1.0e-9 * (jnp.abs(ec) + jnp.abs(e)))
+        return ok

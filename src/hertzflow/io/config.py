@@ -1,0 +1,387 @@
+"""Case files: TOML -> validated, typed configuration (pydantic v2).
+
+Every key is checked before any compute: unknown keys, missing keys, wrong
+types and values out of range raise :class:`CaseError` with one line naming
+the key, the value and what is allowed.  ``--set section.key=value``
+overrides reach every key (values are parsed as TOML, else taken as strings).
+"""
+from __future__ import annotations
+
+import copy
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+import pydantic
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+
+class CaseError(ValueError):
+    """A case file or override that cannot be run; the message is one line."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+Positive = Annotated[float, Field(gt=0)]
+Fraction = Annotated[float, Field(gt=0, lt=1)]
+
+
+# -- material -----------------------------------------------------------------
+class HertzMaterialConfig(_Strict):
+    model: Literal["hertz"]
+    energy: Literal["barotropic", "full"] = "barotropic"
+    grain_density: Positive = Field(description="grain (solid) density rho_s [kg/m3]")
+    grain_diameter: Positive = Field(description="grain diameter D [m]")
+    young_modulus: Positive = Field(description="Young's modulus of the grains E_y [Pa]")
+    poisson_ratio: Annotated[float, Field(gt=-1, lt=0.5)] = Field(description="Poisson ratio nu [-]")
+    critical_volume_fraction: Fraction = Field(description="contact threshold alpha_c [-]")
+    gruneisen: Annotated[float, Field(ge=0)] = Field(0.0, description="Gruneisen coefficient Gamma (energy = 'full') [-]")
+
+    @model_validator(mode="after")
+    def _full_needs_gruneisen(self):
+        if self.energy == "full" and self.gruneisen <= 0:
+            raise ValueError("material.gruneisen: must be > 0 when energy = 'full'")
+        return self
+
+
+class IdealGasMaterialConfig(_Strict):
+    model: Literal["ideal_gas"]
+    energy: Literal["full"] = "full"
+    gamma: Annotated[float, Field(gt=1)] = Field(1.4, description="ratio of specific heats [-]")
+
+
+MaterialConfig = Annotated[Union[HertzMaterialConfig, IdealGasMaterialConfig], Field(discriminator="model")]
+
+
+# -- grid, time, numerics -----------------------------------------------------
+class GridConfig(_Strict):
+    lower: Annotated[list[float], Field(min_length=1, max_length=3)] = Field(description="lower corner [m]")
+    upper: Annotated[list[float], Field(min_length=1, max_length=3)] = Field(description="upper corner [m]")
+    cells: Annotated[list[Annotated[int, Field(ge=4)]], Field(min_length=1, max_length=3)] = Field(
+        description="cells per axis (>= 4)"
+    )
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        if not (len(self.lower) == len(self.upper) == len(self.cells)):
+            raise ValueError("grid.lower, grid.upper, grid.cells: must have the same length (1, 2 or 3)")
+        for i, (lo, up) in enumerate(zip(self.lower, self.upper)):
+            if not up > lo:
+                raise ValueError(f"grid.upper[{i}] = {up}: must be > grid.lower[{i}] = {lo}")
+        return self
+
+
+class TimeConfig(_Strict):
+    end: Positive = Field(description="end time [s]")
+    outputs: Annotated[int, Field(ge=1, le=100000)] = Field(10, description="snapshots after t = 0")
+    cfl: Annotated[float, Field(gt=0, le=1)] = Field(0.8, description="Courant number")
+    dt_min: Annotated[float, Field(ge=0)] = Field(
+        0.0, description="smallest allowed step [s] (0: 1e-12 * end)"
+    )
+
+
+class NumericsConfig(_Strict):
+    reconstruction: Literal["muscl-hancock", "godunov"] = "muscl-hancock"
+    limiter: Literal["minmod", "vanleer", "mc"] = "minmod"
+    flux: Literal["rusanov", "hll"] = "rusanov"
+    precision: Literal["float64", "float32"] = "float64"
+
+
+class PhysicsConfig(_Strict):
+    gravity: list[float] = Field(default_factory=list, description="gravity vector [m/s2] (one per axis)")
+
+
+# -- boundaries -----------------------------------------------------------------
+class SignalConfig(_Strict):
+    value: float = 0.0
+    amplitude: float = 0.0
+    start: Annotated[float, Field(ge=0)] = 0.0
+    duration: Annotated[float, Field(ge=0)] = 0.0
+    period: Annotated[float, Field(ge=0)] = 0.0
+    count: Annotated[int, Field(ge=0)] = 0
+    shape: Literal["half-sine", "haversine", "square", "step"] = "half-sine"
+    times: list[float] = Field(default_factory=list)
+    values: list[float] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _table(self):
+        if len(self.times) != len(self.values):
+            raise ValueError("times, values: must have the same length")
+        if any(b <= a for a, b in zip(self.times, self.times[1:])):
+            raise ValueError("times: must be increasing")
+        if self.amplitude != 0 and self.shape != "step" and self.duration <= 0:
+            raise ValueError(f"duration = {self.duration}: a pulse needs duration > 0")
+        return self
+
+
+class SimpleFace(_Strict):
+    type: Literal["transmissive", "wall", "periodic"]
+
+
+class VelocityFace(SignalConfig):
+    type: Literal["velocity"]
+
+
+class PressureFace(SignalConfig):
+    type: Literal["pressure"]
+
+
+FaceConfig = Annotated[Union[SimpleFace, VelocityFace, PressureFace], Field(discriminator="type")]
+
+
+class BoundaryConfig(_Strict):
+    x_lower: FaceConfig = SimpleFace(type="transmissive")
+    x_upper: FaceConfig = SimpleFace(type="transmissive")
+    y_lower: FaceConfig = SimpleFace(type="transmissive")
+    y_upper: FaceConfig = SimpleFace(type="transmissive")
+    z_lower: FaceConfig = SimpleFace(type="transmissive")
+    z_upper: FaceConfig = SimpleFace(type="transmissive")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _names(cls, data):
+        # `x_lower = "wall"` is shorthand for `x_lower = { type = "wall" }`
+        if isinstance(data, dict):
+            return {k: ({"type": v} if isinstance(v, str) else v) for k, v in data.items()}
+        return data
+
+    @model_validator(mode="after")
+    def _periodic_pairs(self):
+        for a in "xyz":
+            lo, hi = getattr(self, f"{a}_lower").type, getattr(self, f"{a}_upper").type
+            if (lo == "periodic") != (hi == "periodic"):
+                raise ValueError(
+                    f"boundary.{a}_lower = '{lo}', boundary.{a}_upper = '{hi}': periodic must be set on both faces"
+                )
+        return self
+
+
+# -- initial condition ----------------------------------------------------------
+class StateConfig(_Strict):
+    """A uniform state: granular (volume_fraction) or gas (density, pressure)."""
+
+    volume_fraction: Fraction | None = Field(None, description="solid volume fraction alpha [-]")
+    density: Positive | None = Field(None, description="bulk density [kg/m3] (gas cases)")
+    velocity: float | list[float] = Field(0.0, description="velocity [m/s] (a list in 2D/3D)")
+    pressure: Annotated[float, Field(ge=0)] | None = Field(
+        None, description="pressure [Pa] (full energy; granular default: the contact pressure, no thermal part)"
+    )
+
+
+class RiemannInitial(_Strict):
+    type: Literal["riemann"]
+    position: float = 0.0
+    axis: Literal["x", "y", "z"] = "x"
+    left: StateConfig
+    right: StateConfig
+
+
+class UniformInitial(_Strict):
+    type: Literal["uniform"]
+    state: StateConfig
+
+
+class PulseInitial(_Strict):
+    """A small Gaussian compression pulse on a uniform state, travelling right (simple wave)."""
+
+    type: Literal["pulse"]
+    state: StateConfig
+    amplitude: Annotated[float, Field(gt=-1, lt=1)] = Field(description="relative volume-fraction amplitude")
+    center: float = 0.0
+    width: Positive = Field(description="Gaussian half-width [m]")
+
+
+class SimpleWaveInitial(_Strict):
+    """Right-going smooth simple wave ``alpha0 + A sin(2 pi x/L)`` (periodic), exact before breaking."""
+
+    type: Literal["simple_wave"]
+    volume_fraction: Fraction
+    amplitude: Annotated[float, Field(gt=0, lt=1)] = Field(description="volume-fraction amplitude A [-]")
+
+
+InitialConfig = Annotated[
+    Union[RiemannInitial, UniformInitial, PulseInitial, SimpleWaveInitial], Field(discriminator="type")
+]
+
+
+class OutputConfig(_Strict):
+    figures: bool = True
+    exact: bool = Field(True, description="compare with the exact solution when the case has one")
+
+
+class CaseConfig(_Strict):
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+$")]
+    description: str = ""
+    material: MaterialConfig
+    grid: GridConfig
+    time: TimeConfig
+    numerics: NumericsConfig = NumericsConfig()
+    physics: PhysicsConfig = PhysicsConfig()
+    boundary: BoundaryConfig = BoundaryConfig()
+    initial: InitialConfig
+    output: OutputConfig = OutputConfig()
+
+    @property
+    def dim(self) -> int:
+        return len(self.grid.cells)
+
+    @model_validator(mode="after")
+    def _cross_checks(self):
+        d = self.dim
+        if self.physics.gravity and len(self.physics.gravity) != d:
+            raise ValueError(f"physics.gravity = {self.physics.gravity}: needs {d} component(s), one per axis")
+        gas = isinstance(self.material, IdealGasMaterialConfig)
+        states = []
+        init = self.initial
+        if isinstance(init, RiemannInitial):
+            states = [("initial.left", init.left), ("initial.right", init.right)]
+            if "xyz".index(init.axis) >= d:
+                raise ValueError(f"initial.axis = '{init.axis}': the grid has {d} axis/axes")
+        elif isinstance(init, (UniformInitial, PulseInitial)):
+            states = [("initial.state", init.state)]
+        elif isinstance(init, SimpleWaveInitial):
+            if gas or self.material.energy != "barotropic" or d != 1:
+                raise ValueError("initial.type = 'simple_wave': needs a 1D barotropic hertz material")
+            if init.volume_fraction - init.amplitude <= self.material.critical_volume_fraction:
+                raise ValueError(
+                    f"initial.amplitude = {init.amplitude}: volume_fraction - amplitude must stay above "
+                    f"material.critical_volume_fraction = {self.material.critical_volume_fraction}"
+                )
+            if init.volume_fraction + init.amplitude >= 1:
+                raise ValueError(f"initial.amplitude = {init.amplitude}: volume_fraction + amplitude must stay below 1")
+            if self.boundary.x_lower.type != "periodic":
+                raise ValueError("boundary.x_lower: the simple wave needs periodic boundaries")
+        for where, s in states:
+            if gas:
+                if s.density is None or s.pressure is None:
+                    raise ValueError(f"{where}: an ideal-gas state needs density and pressure")
+                if s.volume_fraction is not None:
+                    raise ValueError(f"{where}.volume_fraction: not used by an ideal gas (give density)")
+            else:
+                if s.volume_fraction is None:
+                    raise ValueError(f"{where}.volume_fraction: missing (a granular state needs it)")
+                if s.density is not None:
+                    raise ValueError(f"{where}.density: give volume_fraction for granular states, not density")
+                if s.pressure is not None and self.material.energy != "full":
+                    raise ValueError(f"{where}.pressure: only for energy = 'full' (barotropic pressure is p_c(alpha))")
+            v = s.velocity
+            if isinstance(v, list) and len(v) != d:
+                raise ValueError(f"{where}.velocity = {v}: needs {d} component(s)")
+        axes_used = "xyz"[:d]
+        for a in "xyz":
+            for side in ("lower", "upper"):
+                f = getattr(self.boundary, f"{a}_{side}")
+                if a not in axes_used and f.type != "transmissive":
+                    raise ValueError(f"boundary.{a}_{side}: the grid has no {a} axis")
+        return self
+
+
+# -- loading ---------------------------------------------------------------------
+def parse_override(item: str) -> tuple[list[str], Any]:
+    """``'section.key=value'`` -> (path, value); the value is parsed as TOML."""
+    if "=" not in item:
+        raise CaseError(f"--set {item!r}: expected section.key=value")
+    key, raw = item.split("=", 1)
+    key = key.strip()
+    path = key.split(".")
+    if not key or any(not p for p in path):
+        raise CaseError(f"--set {item!r}: expected section.key=value")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return path, value
+
+
+def apply_overrides(data: dict, overrides) -> dict:
+    data = copy.deepcopy(data)
+    if isinstance(overrides, dict):
+        items = [(k.split("."), v) for k, v in overrides.items()]
+    else:
+        items = [parse_override(o) for o in (overrides or [])]
+    for path, value in items:
+        node = data
+        for part in path[:-1]:
+            nxt = node.get(part)
+            if isinstance(nxt, str) and path[0] == "boundary":
+                nxt = node[part] = {"type": nxt}  # face shorthand -> table
+            if nxt is None:
+                nxt = node[part] = {}
+            if not isinstance(nxt, dict):
+                raise CaseError(f"--set {'.'.join(path)}: {part!r} is a value, not a section")
+            node = nxt
+        node[path[-1]] = value
+    return data
+
+
+def _format_loc(loc) -> str:
+    parts = []
+    for p in loc:
+        if isinstance(p, int):
+            parts.append(f"[{p}]")
+        elif p in ("hertz", "ideal_gas", "riemann", "uniform", "pulse", "simple_wave", "velocity", "pressure", "transmissive", "wall", "periodic") or "[" in str(p) or p.startswith("function-"):
+            continue  # discriminator tags and validator names carry no key
+        else:
+            parts.append(("." if parts else "") + str(p))
+    return "".join(parts)
+
+
+def _lookup(data, loc):
+    node = data
+    for p in loc:
+        if isinstance(node, dict) and p in node:
+            node = node[p]
+        elif isinstance(node, list) and isinstance(p, int) and p < len(node):
+            node = node[p]
+        elif isinstance(node, dict):
+            continue
+        else:
+            return None
+    return node
+
+
+def _one_line(err: pydantic.ValidationError, data: dict) -> str:
+    e = err.errors()[0]
+    loc = _format_loc(e["loc"])
+    kind = e["type"]
+    msg = e["msg"]
+    if kind == "extra_forbidden":
+        return f"{loc}: unknown key (value {e['input']!r}); check the spelling against the case-file reference"
+    if kind == "missing":
+        return f"{loc}: missing required key"
+    if kind == "value_error":
+        return msg.removeprefix("Value error, ")
+    if kind == "union_tag_invalid":
+        ctx = e.get("ctx", {})
+        return f"{loc}.{ctx.get('discriminator', 'type').strip(chr(39))} = {ctx.get('tag')!r}: allowed {ctx.get('expected_tags')}"
+    if kind == "union_tag_not_found":
+        return f"{loc}: missing required key {e.get('ctx', {}).get('discriminator', 'type')}"
+    return f"{loc} = {e['input']!r}: {msg[0].lower() + msg[1:]}"
+
+
+def validate(data: dict) -> CaseConfig:
+    try:
+        return CaseConfig.model_validate(data)
+    except pydantic.ValidationError as err:
+        raise CaseError(_one_line(err, data)) from None
+
+
+def load_case(source, overrides=None) -> tuple[CaseConfig, dict]:
+    """Load a case from a path, a TOML string or a dict; returns (config, resolved dict)."""
+    if isinstance(source, CaseConfig):
+        data = source.model_dump(exclude_none=True)
+    elif isinstance(source, dict):
+        data = source
+    else:
+        path = Path(source)
+        if not path.exists():
+            raise CaseError(f"{source}: no such case file")
+        try:
+            data = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as err:
+            raise CaseError(f"{source}: not valid TOML ({err})") from None
+    data = apply_overrides(data, overrides)
+    cfg = validate(data)
+    return cfg, cfg.model_dump(exclude_none=True, mode="json")

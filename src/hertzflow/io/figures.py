@@ -1,0 +1,73 @@
+"""Figures of a result: final profiles against the exact solution, and an x-t map.
+
+Everything is drawn from the ``xarray.Dataset`` alone, so ``hertzflow plot``
+can redraw the figures of any result file.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+_LABELS = {
+    "density": r"$\rho$ [kg/m$^3$]",
+    "velocity": r"$u$ [m/s]",
+    "pressure": r"$p$ [Pa]",
+    "contact_pressure": r"$p_c$ [Pa]",
+    "volume_fraction": r"$\alpha$ [-]",
+}
+
+
+def profiles_1d(ds, path, time_index=-1):
+    """Density, velocity and pressure at one time, numerical against exact if present."""
+    names = ["density", "velocity", "pressure"]
+    t = float(ds.time[time_index])
+    fig, axes = plt.subplots(len(names), 1, figsize=(7.5, 8.0), sharex=True)
+    x = ds.x.values
+    for ax, n in zip(axes, names):
+        ax.plot(x, ds[n].isel(time=time_index), "o", ms=2.5, mfc="none", color="C0", label="hertzflow")
+        ex = f"{n}_exact"
+        if ex in ds:
+            ax.plot(x, ds[ex].isel(time=time_index), "-", lw=1.2, color="k", label="exact")
+        ax.plot(x, ds[n].isel(time=0), ":", lw=1.0, color="0.5", label="t = 0")
+        ax.set_ylabel(_LABELS.get(n, n))
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("x [m]")
+    title = ds.attrs.get("case_name", "")
+    errs = [f"{k} {ds.attrs[f'l1_error_{k}']:.2e}" for k in names if f"l1_error_{k}" in ds.attrs]
+    fig.suptitle(f"{title}: t = {t:.4g} s" + (f"   (L1 rel. error: {', '.join(errs)})" if errs else ""), fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return Path(path)
+
+
+def xt_map(ds, path, name="density"):
+    """Space-time map of one field over all snapshots."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.0))
+    m = ax.pcolormesh(ds.x.values, ds.time.values * 1e3, ds[name].values, shading="nearest", cmap="viridis")
+    fig.colorbar(m, ax=ax, label=_LABELS.get(name, name))
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("t [ms]")
+    ax.set_title(f"{ds.attrs.get('case_name', '')}: {name}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return Path(path)
+
+
+def case_figures(ds, directory) -> list[Path]:
+    """All figures of a result, written as ``<name>*.png`` in ``directory``."""
+    directory = Path(directory)
+    name = ds.attrs.get("case_name", "result")
+    out = []
+    if "x" in ds.dims and "y" not in ds.dims:
+        out.append(profiles_1d(ds, directory / f"{name}.png"))
+        if ds.sizes["time"] > 2:
+            out.append(xt_map(ds, directory / f"{name}_xt.png"))
+    return out

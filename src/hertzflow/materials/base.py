@@ -1,0 +1,54 @@
+"""What a material is: an energy law plus its parameters, and a registry.
+
+A new energy law is one small class::
+
+    @register_material("my_law")
+    @pytree_dataclass
+    class MyLaw(Material):
+        grain_density: float
+        stiffness: float
+        gruneisen: float = 0.0
+        def cold_energy(self, rho):          # J/kg, element-wise, JAX-traceable
+            return self.stiffness * jnp.maximum(rho / self.grain_density - 0.6, 0.0) ** 3
+
+Pressure, sound speed and their inverses then come from ``thermo`` by
+automatic differentiation.
+"""
+from __future__ import annotations
+
+MATERIALS: dict[str, type] = {}
+
+
+def register_material(name: str):
+    """Register a material class under the name used in case files."""
+
+    def deco(cls):
+        MATERIALS[name] = cls
+        cls.registry_name = name
+        return cls
+
+    return deco
+
+
+class Material:
+    """Base class: subclasses define ``cold_energy(rho)`` and a ``gruneisen`` field."""
+
+    # Subclasses are pytree dataclasses with a ``grain_density`` field: the
+    # bulk density per unit volume fraction (kg/m3; 1 for a plain gas).
+
+    def cold_energy(self, rho):
+        raise NotImplementedError
+
+    def volume_fraction(self, rho):
+        return rho / self.grain_density
+
+    # Optional closed forms; the defaults in ``thermo`` are generic.
+    def density_from_cold_pressure(self, p, rho_guess):
+        from . import thermo
+
+        return thermo.density_from_cold_pressure(self, p, rho_guess)
+
+    def riemann_invariant_increment(self, rho_a, rho_b):
+        from . import thermo
+
+        return thermo.riemann_invariant_increment(self, rho_a, rho_b)

@@ -1,0 +1,75 @@
+"""Hertz contact energy of compacted grains (model.md section 1).
+
+    delta(alpha) = 1 - alpha_c/alpha  (alpha >= alpha_c), else 0
+    e_c = k delta^(5/2),  k = (2/5) K D^(5/2) / m
+
+with ``K`` the Hertz constant of two equal spheres and ``m`` the grain mass
+(``materials.grains``).  Closed forms used by the tests and by boundaries:
+``p_c = (5/2) k rho_c delta^(3/2)``, ``c^2 = (15/4) k delta^(1/2) (1-delta)^2``,
+Riemann invariants ``u +- (2/5) sqrt(15 k) delta^(5/4)``.
+"""
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+from ..pytree import pytree_dataclass
+from . import grains
+from .base import Material, register_material
+
+
+def overlap(rho, rho_c):
+    """Dimensionless overlap ``delta = max(1 - rho_c/rho, 0)``."""
+    return jnp.maximum(1.0 - rho_c / rho, 0.0)
+
+
+@register_material("hertz")
+@pytree_dataclass
+class HertzMaterial(Material):
+    """Grains in Hertzian contact above the critical volume fraction.
+
+    Fields: ``grain_density`` rho_s [kg/m3], ``critical_volume_fraction``
+    alpha_c [-], ``k`` [J/kg], ``gruneisen`` Gamma [-] (full-energy variant).
+    """
+
+    grain_density: float
+    critical_volume_fraction: float
+    k: float
+    gruneisen: float = 0.0
+
+    @classmethod
+    def from_grains(
+        cls,
+        grain_density,
+        grain_diameter,
+        young_modulus,
+        poisson_ratio,
+        critical_volume_fraction,
+        gruneisen=0.0,
+    ):
+        k = grains.contact_coefficient(grain_density, grain_diameter, young_modulus, poisson_ratio)
+        return cls(float(grain_density), float(critical_volume_fraction), float(k), float(gruneisen))
+
+    @property
+    def critical_density(self):
+        return self.grain_density * self.critical_volume_fraction
+
+    def cold_energy(self, rho):
+        # delta^(5/2) written as delta^2 sqrt(delta) so that the derived
+        # pressure and sound speed are polynomials and square roots (no pow),
+        # with the double-where guard that keeps the derivative finite at 0.
+        d = 1.0 - self.critical_density / rho
+        inside = d > 0.0
+        ds = jnp.where(inside, d, 1.0)
+        return jnp.where(inside, self.k * ds * ds * jnp.sqrt(ds), 0.0)
+
+    def density_from_cold_pressure(self, p, rho_guess):
+        d = (jnp.maximum(p, 0.0) / (2.5 * self.k * self.critical_density)) ** (2.0 / 3.0)
+        return jnp.where(p > 0, self.critical_density / (1.0 - d), jnp.minimum(rho_guess, self.critical_density))
+
+    def riemann_invariant(self, rho):
+        """``w(rho) = (2/5) sqrt(15 k) delta^(5/4)`` with ``dw/drho = c/rho``."""
+        d = overlap(rho, self.critical_density)
+        return 0.4 * jnp.sqrt(15.0 * self.k) * jnp.sqrt(d) * d ** 0.75
+
+    def riemann_invariant_increment(self, rho_a, rho_b):
+        return self.riemann_invariant(rho_b) - self.riemann_invariant(rho_a)

@@ -1,0 +1,37 @@
+"""Numerical fluxes: functions ``(equations, q_left, q_right, axis) -> F``, in a registry."""
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+FLUXES = {}
+
+
+def register_flux(name):
+    def deco(f):
+        FLUXES[name] = f
+        return f
+
+    return deco
+
+
+@register_flux("rusanov")
+def rusanov(eq, ql, qr, axis):
+    """Local Lax-Friedrichs (Rusanov 1961; Toro 2009, sec. 10.5.1)."""
+    fl, fr = eq.flux(ql, axis), eq.flux(qr, axis)
+    s = jnp.maximum(eq.max_speed(ql, axis), eq.max_speed(qr, axis))
+    return 0.5 * (fl + fr) - 0.5 * s * (qr - ql)
+
+
+@register_flux("hll")
+def hll(eq, ql, qr, axis):
+    """Harten-Lax-van Leer with Davis wave-speed estimates (Toro 2009, sec. 10.3)."""
+    fl, fr = eq.flux(ql, axis), eq.flux(qr, axis)
+    sl_min, sl_max = eq.signal_speeds(ql, axis)
+    sr_min, sr_max = eq.signal_speeds(qr, axis)
+    sl = jnp.minimum(jnp.minimum(sl_min, sr_min), 0.0)
+    sr = jnp.maximum(jnp.maximum(sl_max, sr_max), 0.0)
+    # sl <= 0 <= sr, so this one formula covers the supersonic cases too.
+    width = sr - sl
+    safe = jnp.where(width > 0.0, width, 1.0)
+    f = (sr * fl - sl * fr + sl * sr * (qr - ql)) / safe
+    return jnp.where(width > 0.0, f, 0.5 * (fl + fr))

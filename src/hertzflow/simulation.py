@@ -1,0 +1,280 @@
+"""Run a case: assemble once, advance with the jitted loop, write snapshots.
+
+``run(case, overrides)`` is the Python entry point behind ``hertzflow run``.
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+import time as _time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import tomli_w
+import xarray as xr
+
+from . import __version__
+from . import assemble
+from .io.config import CaseConfig, load_case
+from .numerics.loop import DONE, DT_COLLAPSE, NONPHYSICAL, advance
+from .pytree import cast_floats
+
+
+class NonPhysicalError(RuntimeError):
+    """The run left the admissible states; ``.diagnostic`` has the details."""
+
+    def __init__(self, message, diagnostic):
+        super().__init__(message)
+        self.diagnostic = diagnostic
+
+
+@dataclasses.dataclass
+class Simulation:
+    """Everything assembled for one case (objects are reused between runs)."""
+
+    cfg: CaseConfig
+    resolved: dict
+    grid: object
+    eq: object
+    faces: tuple
+    scheme: object
+    dtype: object
+
+    @classmethod
+    def from_case(cls, case, overrides=None):
+        cfg, resolved = load_case(case, overrides)
+        dtype = jnp.float32 if cfg.numerics.precision == "float32" else jnp.float64
+        eq = cast_floats(assemble.build_equations(cfg), dtype)
+        faces = cast_floats(assemble.build_faces(cfg), dtype)
+        return cls(cfg, resolved, assemble.build_grid(cfg), eq, faces, assemble.build_scheme(cfg), dtype)
+
+    # -- state <-> output fields ----------------------------------------------
+    def initial_state(self):
+        w = assemble.initial_primitive(self.cfg, self.eq, self.grid)
+        return jnp.asarray(self.eq.to_conserved(jnp.asarray(w, self.dtype)), self.dtype)
+
+    def fields(self, q) -> dict:
+        return {k: np.asarray(v) for k, v in _fields(self.eq, q).items()}
+
+    @property
+    def field_names(self):
+        names = ["density"]
+        names += ["velocity"] if self.eq.dim == 1 else [f"velocity_{a}" for a in "xyz"[: self.eq.dim]]
+        names += ["pressure", "volume_fraction", "sound_speed"]
+        if self.eq.full:
+            names += ["internal_energy", "contact_pressure"]
+        return names
+
+    def output_times(self):
+        n = self.cfg.time.outputs
+        return [self.cfg.time.end * i / n for i in range(n + 1)]
+
+    # -- the run --------------------------------------------------------------
+    def run(self, output=None, progress=False, figures=None):
+        from .analysis import exact_for_case
+
+        cfg = self.cfg
+        exact = exact_for_case.exact_solution(self) if cfg.output.exact else None
+        names = self.field_names + ([f"{k}_exact" for k in ("density", "velocity", "pressure")] if exact else [])
+        attrs = {
+            "title": f"hertzflow: {cfg.name}",
+            "case_name": cfg.name,
+            "case": tomli_w.dumps(self.resolved),
+            "hertzflow_version": __version__,
+            "jax_backend": jax.default_backend(),
+            "jax_devices": ", ".join(str(d) for d in jax.devices()),
+            "precision": cfg.numerics.precision,
+            "source": "hertzflow " + __version__,
+        }
+        writer = None
+        path = None
+        if output is not None:
+            from .io.netcdf import SnapshotWriter
+
+            path = Path(output) / f"{cfg.name}.nc"
+            writer = SnapshotWriter(path, self.grid, names, attrs)
+        snapshots = []
+
+        def record(t, q):
+            f = self.fields(q)
+            if exact:
+                f.update({f"{k}_exact": v for k, v in exact(t).items()})
+            snapshots.append((t, f))
+            if writer:
+                writer.append(t, f)
+
+        q = self.initial_state()
+        t = 0.0
+        record(t, q)
+        dt_min = cfg.time.dt_min or 1e-12 * cfg.time.end
+        dx = tuple(jnp.asarray(v, self.dtype) for v in self.grid.dx)
+        stats = dict(steps=0, wall=0.0, compile=0.0)
+        bar = _Progress(cfg.name, cfg.time.end, self.grid.size) if progress else None
+        status_text = "completed"
+        try:
+            chunk = 8
+            for t_out in self.output_times()[1:]:
+                while t < t_out:
+                    q_start, t_start = jnp.copy(q), t
+                    w0 = _time.perf_counter()
+                    q, t_dev, n, status = advance(self.scheme, self.eq, self.faces, q, t, t_out, chunk, dx, dt_min)
+                    status = int(status)
+                    n = int(n)
+                    t = float(t_dev)
+                    wall = _time.perf_counter() - w0
+                    if stats["steps"] == 0:
+                        stats["compile"] = wall  # first call: compile + a few steps
+                    else:
+                        stats["wall"] += wall
+                        stats["timed_steps"] = stats.get("timed_steps", 0) + n
+                        chunk = int(np.clip(chunk * (0.3 / max(wall, 1e-3)), 1, 100000))
+                    stats["steps"] += n
+                    if bar:
+                        bar.update(t, stats)
+                    if status == NONPHYSICAL or status == DT_COLLAPSE:
+                        q_good, t_good = self._replay(q_start, t_start, t_out, n - 1, dx, dt_min)
+                        record(t_good, q_good)
+                        diag = self._diagnose(q, t, q_good, t_good, status)
+                        status_text = "stopped: " + diag["reason"]
+                        if writer:
+                            writer.set_attrs(status=status_text, stop_time=t, steps=stats["steps"])
+                        raise NonPhysicalError(diag["message"], diag)
+                record(t, q)
+        finally:
+            if bar:
+                bar.close()
+            if writer:
+                rate = stats.get("timed_steps", 0) * self.grid.size / stats["wall"] if stats["wall"] > 0 else 0.0
+                writer.set_attrs(
+                    status=status_text, steps=stats["steps"], cell_updates_per_second=rate
+                )
+                writer.close()
+
+        ds = _dataset(self, snapshots, attrs)
+        ds.attrs.update(status=status_text, steps=stats["steps"])
+        if exact:
+            errs = exact_for_case.l1_errors(self, ds)
+            ds.attrs.update({f"l1_error_{k}": v for k, v in errs.items()})
+            if path is not None:
+                import h5netcdf
+
+                with h5netcdf.File(path, "a") as f:
+                    f.attrs.update({f"l1_error_{k}": v for k, v in errs.items()})
+        if path is not None and (cfg.output.figures if figures is None else figures):
+            from .io import figures as F
+
+            F.case_figures(ds, Path(output))
+        return ds
+
+    def _replay(self, q_start, t_start, t_out, steps, dx, dt_min):
+        if steps <= 0:
+            return q_start, t_start
+        q, t, n, status = advance(self.scheme, self.eq, self.faces, q_start, t_start, t_out, steps, dx, dt_min)
+        return q, float(t)
+
+    def _diagnose(self, q_bad, t_bad, q_good, t_good, status):
+        eq = self.eq
+        qb = np.asarray(q_bad)
+        bad = ~np.asarray(eq.admissible(q_bad)) | ~np.all(np.isfinite(qb), axis=0)
+        cells = np.argwhere(bad)
+        idx = tuple(cells[0]) if len(cells) else tuple(np.unravel_index(0, self.grid.cells))
+        X = [self.grid.centers(a)[i] for a, i in enumerate(idx)]
+        good = self.fields(q_good)
+        names = eq.conserved_names
+        state = {n: float(qb[(k,) + idx]) for k, n in enumerate(names)}
+        before = {n: float(v[idx]) for n, v in good.items() if v.ndim == self.grid.dim}
+        where = ", ".join(f"{a} = {x:.6g} m" for a, x in zip("xyz", X))
+        reason = "non-physical state" if status == NONPHYSICAL else "time step collapsed below time.dt_min"
+        hint = _likely_cause(self.cfg, idx, self.grid)
+        msg = (
+            f"{reason} at t = {t_bad:.6g} s in cell {list(map(int, idx))} ({where}); "
+            f"{len(cells)} bad cell(s); state: "
+            + ", ".join(f"{k} = {v:.6g}" for k, v in state.items())
+            + f"; last good state (t = {t_good:.6g} s) written as the final snapshot. Likely cause: {hint}"
+        )
+        return dict(reason=reason, message=msg, time=t_bad, cell=idx, position=X, state=state, before=before)
+
+
+def _likely_cause(cfg, idx, grid):
+    near_face = [a for a, i in enumerate(idx) if i < 3 or i > grid.cells[a] - 4]
+    if near_face:
+        a = "xyz"[near_face[0]]
+        side = "lower" if idx[near_face[0]] < 3 else "upper"
+        return f"the boundary {a}_{side} = '{getattr(cfg.boundary, f'{a}_{side}').type}' (check its value)"
+    if cfg.time.cfl > 0.9:
+        return f"time.cfl = {cfg.time.cfl} is high (try 0.5)"
+    if cfg.numerics.limiter != "minmod":
+        return f"numerics.limiter = '{cfg.numerics.limiter}' (try 'minmod')"
+    return "a strong wave near vacuum (try numerics.reconstruction = 'godunov' or a smaller time.cfl)"
+
+
+@jax.jit
+def _fields(eq, q):
+    out = {"density": q[0]}
+    if eq.dim == 1:
+        out["velocity"] = q[1] / q[0]
+    else:
+        for a in range(eq.dim):
+            out[f"velocity_{'xyz'[a]}"] = q[1 + a] / q[0]
+    out["pressure"] = eq.pressure(q)
+    out["volume_fraction"] = eq.material.volume_fraction(q[0])
+    out["sound_speed"] = eq.sound_speed(q)
+    if eq.full:
+        out["internal_energy"] = eq._internal_energy(q)
+        out["contact_pressure"] = eq.contact_pressure(q)
+    return out
+
+
+def _dataset(sim, snapshots, attrs):
+    from .io.netcdf import FIELDS
+
+    grid = sim.grid
+    dims = tuple("xyz"[: grid.dim])
+    coords = {"time": ("time", np.array([t for t, _ in snapshots]), {"units": "s"})}
+    for a, d in enumerate(dims):
+        coords[d] = (d, grid.centers(a), {"units": "m"})
+    data = {}
+    for name in snapshots[0][1]:
+        units, long_name, _ = FIELDS.get(name, ("1", name, None))
+        data[name] = (("time",) + dims, np.stack([f[name] for _, f in snapshots]), {"units": units, "long_name": long_name})
+    return xr.Dataset(data, coords=coords, attrs=dict(attrs))
+
+
+class _Progress:
+    """A rich progress bar over simulated time, with ETA and cell-updates per second."""
+
+    def __init__(self, name, end, cells):
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+        self.cells = cells
+        self.p = Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            TextColumn("t = {task.completed:.4g} / {task.total:.4g} s"),
+            TimeElapsedColumn(),
+            TextColumn("ETA"),
+            TimeRemainingColumn(),
+            TextColumn("{task.fields[rate]}"),
+            transient=False,
+        )
+        self.p.start()
+        self.task = self.p.add_task(name, total=end, rate="compiling")
+
+    def update(self, t, stats):
+        steps = stats.get("timed_steps", 0)
+        rate = f"{steps * self.cells / stats['wall'] / 1e6:.1f} M cell-updates/s" if stats["wall"] > 0 else "compiled"
+        self.p.update(self.task, completed=t, rate=rate)
+
+    def close(self):
+        self.p.stop()
+
+
+def run(case, overrides=None, output=None, progress=False, figures=None) -> xr.Dataset:
+    """Run a case (path, TOML dict or config) and return its ``xarray.Dataset``.
+
+    ``overrides``: ``["section.key=value", ...]`` or ``{"section.key": value}``.
+    ``output``: a directory for ``<name>.nc`` and figures (None: in memory only).
+    """
+    return Simulation.from_case(case, overrides).run(output=output, progress=progress, figures=figures)
