@@ -108,8 +108,16 @@ def initial_primitive(cfg: C.CaseConfig, eq, grid: Grid) -> np.ndarray:
     if isinstance(init, C.RiemannInitial):
         a = "xyz".index(init.axis)
         wl, wr = state_primitive(eq, mat, init.left), state_primitive(eq, mat, init.right)
-        left = X[a] < init.position
-        return np.where(left[None], wl.reshape(-1, *[1] * grid.dim), wr.reshape(-1, *[1] * grid.dim))
+        # Exact cell averages: the cell cut by the discontinuity holds the
+        # volume-weighted mix of the two conserved states, so the initial mass
+        # and momentum are exact and the waves start from the right place.
+        e = grid.edges(a)
+        f = np.clip((init.position - e[:-1]) / (e[1:] - e[:-1]), 0.0, 1.0)
+        f = f.reshape([-1 if b == a else 1 for b in range(grid.dim)])
+        ql = np.asarray(eq.to_conserved(wl.reshape(-1, *[1] * grid.dim)))
+        qr = np.asarray(eq.to_conserved(wr.reshape(-1, *[1] * grid.dim)))
+        q = f[None] * ql + (1.0 - f[None]) * qr
+        return np.broadcast_to(np.asarray(eq.to_primitive(q)), (len(wl),) + shape).copy()
     if isinstance(init, C.UniformInitial):
         w = state_primitive(eq, mat, init.state)
         return np.broadcast_to(w.reshape(-1, *[1] * grid.dim), (len(w),) + shape).copy()

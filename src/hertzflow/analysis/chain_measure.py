@@ -103,7 +103,10 @@ def continuum_piston_shock_state(k: float, rho_c: float, rho0: float, v: float):
 
 
 def continuum_piston_shock_speed(k: float, rho_c: float, rho0: float, v: float) -> float:
-    """Lab-frame shock speed ``s = rho1 v / (rho1 - rho0)`` (see :func:`continuum_piston_shock_state`)."""
+    """Lab-frame shock speed ``s = rho1 v / (rho1 - rho0)``.
+
+    See :func:`continuum_piston_shock_state`.
+    """
     return continuum_piston_shock_state(k, rho_c, rho0, v)[2]
 
 
@@ -112,6 +115,17 @@ def continuum_piston_shock_speed(k: float, rho_c: float, rho0: float, v: float) 
 
 def _linear_slope(t: np.ndarray, y: np.ndarray) -> float:
     return float(np.polyfit(t, y, 1)[0])
+
+
+def _plan(t_total: float, dt_max: float, n_frames: int) -> tuple[float, int]:
+    """``(dt, save_every)`` with ``n_frames * save_every * dt = t_total`` and ``dt <= dt_max``.
+
+    ``save_every`` is rounded up to a power of two, so that runs of similar
+    length share one compiled loop.
+    """
+    need = t_total / (n_frames * dt_max)
+    save_every = 1 << max(0, math.ceil(math.log2(max(need, 1.0))))
+    return t_total / (n_frames * save_every), save_every
 
 
 # --------------------------------------------------------------------------- sound speed
@@ -169,11 +183,9 @@ def chain_wave_speed(
     strain_at_bead = 0.5 * (extra + np.roll(extra, 1)) / L0
     v0 = c0 * strain_at_bead
 
-    dt = stable_time_step(chain, s0 * (1.0 + amplitude), dt_fraction)
-    t_total = travel * L0 / c0
-    save_every = max(1, int(math.ceil(t_total / dt / n_frames)))
-    n_steps = save_every * n_frames
-    res = simulate(chain, x0, v0, dt, n_steps, save_every, Boundary.periodic(period))
+    dt_max = stable_time_step(chain, s0 * (1.0 + amplitude), dt_fraction)
+    dt, save_every = _plan(travel * L0 / c0, dt_max, n_frames)
+    res = simulate(chain, x0, v0, dt, n_frames * save_every, save_every, Boundary.periodic(period))
 
     e = chain.D - res.spacings() - s0  # extra overlap per contact
     idx = np.arange(n_beads) + 0.5
@@ -186,17 +198,6 @@ def chain_wave_speed(
         cent[n] = np.sum(w * idx[sl]) / np.sum(w)
     cent = cent * L0
     return WaveSpeedMeasurement(_linear_slope(res.times, cent), c0, res.times, cent)
-
-
-def _plan(t_total: float, dt_max: float, n_frames: int) -> tuple[float, int]:
-    """``(dt, save_every)`` with ``n_frames * save_every * dt = t_total`` and ``dt <= dt_max``.
-
-    ``save_every`` is rounded up to a power of two, so that runs of similar
-    length share one compiled loop.
-    """
-    need = t_total / (n_frames * dt_max)
-    save_every = 1 << max(0, math.ceil(math.log2(max(need, 1.0))))
-    return t_total / (n_frames * save_every), save_every
 
 
 # --------------------------------------------------------------------------- piston shock

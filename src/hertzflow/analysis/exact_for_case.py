@@ -1,8 +1,7 @@
 """The exact solution that belongs to a case, when it has one, and L1 errors.
 
-Riemann problems (barotropic Hertz, ideal gas) are sampled at cell centres;
-the smooth simple wave is compared in cell averages (needed to see second
-order).  Only 1D cases with an exact solution return one.
+Riemann problems (barotropic Hertz, ideal gas) and the smooth simple wave
+are compared in cell averages (density, momentum / density, pressure).  Only 1D cases with an exact solution return one.
 """
 from __future__ import annotations
 
@@ -26,7 +25,7 @@ def simple_wave_params(m, init, g):
 
 
 def exact_solution(sim):
-    """``t -> {'density', 'velocity', 'pressure'}`` at cell centres, or None."""
+    """``t -> {'density', 'velocity', 'pressure'}`` as exact cell averages, or None."""
     cfg, eq, grid = sim.cfg, sim.eq, sim.grid
     if grid.dim != 1 or eq.gravity_on:
         return None
@@ -53,11 +52,18 @@ def exact_solution(sim):
         u0 = np.where(x < init.position, wl[1], wr[1])
         p0 = np.where(x < init.position, _p(eq, m, wl), _p(eq, m, wr))
 
+        # Cell averages over 16 sub-points per cell: point samples of a
+        # discontinuity make measured orders jump with the shock's position in
+        # its cell; averages give the finite-volume error its O(dx) meaning.
+        edges = grid.edges(0)
+        sub = (np.arange(16) + 0.5) / 16
+        xs = edges[:-1, None] + (edges[1:] - edges[:-1])[:, None] * sub[None, :]
+
         def at(t):
             if t <= 0:
                 return {"density": rho0, "velocity": u0, "pressure": p0}
-            rho, u, p = sol.sample(x, t, x0=init.position)
-            return {"density": rho, "velocity": u, "pressure": p}
+            rho, u, p = (v.reshape(xs.shape) for v in sol.sample(xs.ravel(), t, x0=init.position))
+            return {"density": rho.mean(1), "velocity": (rho * u).mean(1) / rho.mean(1), "pressure": p.mean(1)}
 
         return at
     if isinstance(init, C.SimpleWaveInitial):

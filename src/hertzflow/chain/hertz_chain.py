@@ -314,6 +314,8 @@ def simulate(
         raise ValueError("x0 and v0 must be 1D arrays of the same length >= 2")
     if np.any(np.diff(x0) <= 0.0):
         raise ValueError("bead centres must be strictly increasing")
+    if boundary.is_periodic and x0[-1] - x0[0] >= boundary.period:
+        raise ValueError("a ring needs x0[-1] - x0[0] < period")
     if n_steps <= 0 or save_every <= 0 or n_steps % save_every:
         raise ValueError("n_steps must be a positive multiple of save_every")
     if not dt > 0.0:
@@ -471,17 +473,24 @@ def beads_from_volume_fraction(
     x_upper: float,
     chain: HertzChain,
     alpha_c: float,
+    rescale: bool = False,
     n_quadrature: int | None = None,
 ) -> np.ndarray:
     """Bead centres in ``[x_lower, x_upper]`` whose spacing follows ``alpha(x)``.
 
     The local spacing is ``L = D alpha_c / alpha`` (``delta = overlap/D``), so the
     bead number density is ``n(x) = alpha / (alpha_c D)``.  With the cumulative
-    count ``N(x) = int_{x_lower}^x n``, ``N_b = round(N(x_upper))`` beads are put
-    at ``N(x_i) = (i + 1/2) N(x_upper) / N_b``: each bead sits at the centre of its
-    own share of the mass, and the interval (or the ring of period
-    ``x_upper - x_lower``) is filled exactly, at the price of rescaling the
-    density by ``N_b / N(x_upper)`` (relative change at most ``1/(2 N_b)``).
+    count ``N(x) = int_{x_lower}^x n`` (trapezoidal rule on a fine grid), bead
+    ``i`` sits at ``N(x_i) = i + 1/2``, the centre of its own share of the mass,
+    for the ``N_b = round(N(x_upper))`` beads that fit.
+
+    The spacing then follows ``alpha`` exactly, and the ends are whatever is
+    left over (up to half a spacing).  For a ring of period ``x_upper -
+    x_lower`` the closing contact is right only if ``N(x_upper)`` is an integer:
+    choose the interval so, or pass ``rescale=True`` to stretch the count to
+    ``N_b`` (``N(x_i) = (i + 1/2) N(x_upper)/N_b``), which changes ``alpha`` by
+    up to ``1/(2 N_b)`` relatively: harmless for a loose packing, but it wipes
+    out a small overlap ``delta = 1 - alpha_c/alpha`` unless ``N_b delta >> 1``.
 
     ``alpha_of_x`` must be vectorised and positive on the interval.
     """
@@ -500,5 +509,7 @@ def beads_from_volume_fraction(
     n_beads = int(round(total))
     if n_beads < 2:
         raise ValueError("the interval holds fewer than two beads")
-    targets = (np.arange(n_beads) + 0.5) * total / n_beads
+    targets = np.arange(n_beads) + 0.5
+    if rescale:
+        targets = targets * (total / n_beads)
     return np.interp(targets, cum, xq)

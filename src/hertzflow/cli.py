@@ -1,0 +1,103 @@
+"""Command line: ``hertzflow run | cases | convergence | plot``.
+
+Bad input (case file, ``--set``) prints one line naming the key, the value
+and what is allowed, and exits with status 2 before any compute.  A run that
+turns non-physical prints its diagnostic and exits with status 3.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _parser():
+    p = argparse.ArgumentParser(prog="hertzflow", description="Continuum granular-media simulations on JAX")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser("run", help="run a case file (or a shipped example by name)")
+    r.add_argument("case")
+    r.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    r.add_argument("--output", "-o", default="results", help="output directory (default: results)")
+    r.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    r.add_argument("--no-figures", action="store_true")
+
+    sub.add_parser("cases", help="list the shipped example cases")
+
+    c = sub.add_parser("convergence", help="grid-convergence study against the exact solution")
+    c.add_argument("case")
+    c.add_argument("--cells", type=int, nargs="+", default=[100, 200, 400, 800, 1600])
+    c.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    c.add_argument("--output", "-o", default="results")
+
+    pl = sub.add_parser("plot", help="redraw the figures of a result file")
+    pl.add_argument("result")
+    pl.add_argument("--output", "-o", default=None, help="directory (default: beside the result)")
+    return p
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    from .io.config import CaseError
+
+    try:
+        return _dispatch(args)
+    except CaseError as err:
+        print(f"hertzflow: error: {err}", file=sys.stderr)
+        return 2
+
+
+def _dispatch(args) -> int:
+    from . import cases
+
+    if args.command == "cases":
+        for name, path in cases.shipped().items():
+            print(f"{name:24s} {cases.describe(path)}")
+        return 0
+    if args.command == "plot":
+        import xarray as xr
+
+        from .io import figures
+
+        path = Path(args.result)
+        if not path.exists():
+            print(f"hertzflow: error: {path}: no such result file", file=sys.stderr)
+            return 2
+        with xr.open_dataset(path) as ds:
+            for f in figures.case_figures(ds.load(), Path(args.output) if args.output else path.parent):
+                print(f)
+        return 0
+    if args.command == "convergence":
+        from .analysis import convergence
+
+        res = convergence.study(cases.resolve(args.case), args.cells, args.overrides)
+        print(convergence.format_table(res))
+        out = Path(args.output)
+        out.mkdir(parents=True, exist_ok=True)
+        print(convergence.figure(res, out / f"{res['name']}_convergence.png"))
+        return 0
+    if args.command == "run":
+        from .simulation import NonPhysicalError, Simulation
+        from .studies import STUDIES, study_kind
+
+        case = cases.resolve(args.case)
+        kind = study_kind(case)
+        if kind is not None:
+            return STUDIES[kind](case, args.overrides, Path(args.output), progress=not args.quiet)
+        sim = Simulation.from_case(case, args.overrides)  # validates before any compute
+        try:
+            ds = sim.run(output=args.output, progress=not args.quiet, figures=False if args.no_figures else None)
+        except NonPhysicalError as err:
+            print(f"hertzflow: run stopped: {err}", file=sys.stderr)
+            return 3
+        out = Path(args.output)
+        print(f"wrote {out / (sim.cfg.name + '.nc')}")
+        errs = {k: v for k, v in ds.attrs.items() if k.startswith("l1_error_")}
+        if errs:
+            print("L1 error vs exact (relative to wave amplitude): " + ", ".join(f"{k[9:]} {v:.3e}" for k, v in errs.items()))
+        return 0
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
