@@ -83,19 +83,16 @@ def _velocity_vector(v, d):
 
 
 def state_primitive(eq, material, s: C.StateConfig):
-    """Primitive values ``(rho, u..., [p])`` of a uniform state."""
+    """Primitive values ``(rho, u..., [p - p_c])`` of a uniform state."""
     d = eq.dim
     if isinstance(material, IdealGas):
         rho = float(s.density)
     else:
         rho = material.grain_density * float(s.volume_fraction)
     w = [rho] + _velocity_vector(s.velocity, d)
-    if eq.full:
-        if s.pressure is None:  # on the cold curve: no thermal part
-            p = float(thermo.cold_pressure(material, np.float64(rho)))
-        else:
-            p = float(s.pressure)
-        w.append(p)
+    if eq.full:  # primitive: thermal pressure p - p_c (0 on the cold curve)
+        pc = float(thermo.cold_pressure(material, np.float64(rho)))
+        w.append(0.0 if s.pressure is None else float(s.pressure) - pc)
     return np.array(w)
 
 
@@ -130,8 +127,6 @@ def initial_primitive(cfg: C.CaseConfig, eq, grid: Grid) -> np.ndarray:
         du = np.asarray(mat.riemann_invariant_increment(np.full_like(rho, rho0), rho))
         w[0] = rho
         w[1] = w0[1] + du
-        if eq.full:
-            w[eq.dim + 1] = np.asarray(thermo.cold_pressure(mat, rho))
         return w
     if isinstance(init, C.SimpleWaveInitial):
         from .analysis.exact_for_case import simple_wave_params

@@ -187,7 +187,10 @@ class Simulation:
         before = {n: float(v[idx]) for n, v in good.items() if v.ndim == self.grid.dim}
         where = ", ".join(f"{a} = {x:.6g} m" for a, x in zip("xyz", X))
         reason = "non-physical state" if status == NONPHYSICAL else "time step collapsed below time.dt_min"
-        hint = _likely_cause(self.cfg, idx, self.grid)
+        broken = _violations(eq, qb[(slice(None),) + idx])
+        if broken:
+            reason += " (" + ", ".join(broken) + ")"
+        hint = _likely_cause(self.cfg, idx, self.grid, broken)
         msg = (
             f"{reason} at t = {t_bad:.6g} s in cell {list(map(int, idx))} ({where}); "
             f"{len(cells)} bad cell(s); state: "
@@ -197,7 +200,28 @@ class Simulation:
         return dict(reason=reason, message=msg, time=t_bad, cell=idx, position=X, state=state, before=before)
 
 
-def _likely_cause(cfg, idx, grid):
+def _violations(eq, q_cell):
+    """Which admissibility conditions one cell's conserved state breaks, in words."""
+    q = jnp.asarray(q_cell)
+    out = []
+    if not np.all(np.isfinite(q_cell)):
+        out.append("NaN or inf")
+    rho = float(q[0])
+    if rho <= 0:
+        out.append(f"density {rho:.6g} <= 0")
+    elif hasattr(eq.material, "critical_volume_fraction") and rho > float(eq.material.grain_density):
+        out.append(f"volume fraction {rho / float(eq.material.grain_density):.6g} > 1")
+    if eq.full and rho > 0:
+        e = float(eq._internal_energy(q))
+        ec = float(eq.material.cold_energy(q[0]))
+        if e - ec < 0:
+            out.append(f"thermal energy e - e_c = {e - ec:.6g} J/kg < 0")
+    return out
+
+
+def _likely_cause(cfg, idx, grid, broken=()):
+    if any("volume fraction" in b for b in broken):
+        return "a collision faster than the contact energy can stop (its pressure is bounded by (5/2) k rho_c)"
     near_face = [a for a, i in enumerate(idx) if i < 3 or i > grid.cells[a] - 4]
     if near_face:
         a = "xyz"[near_face[0]]

@@ -7,7 +7,10 @@
 Barotropic: ``p = p_c(rho)`` from the contact energy.  Full: Mie-Gruneisen
 ``p = p_c + Gamma rho (e - e_c)``; an ideal gas is the case ``e_c = 0``.
 Pressure and sound speed come from the energy by autodiff (``materials.thermo``).
-Conserved ``q = (rho, rho u_1..u_d[, E])``; primitive ``w = (rho, u_1..u_d[, p])``.
+Conserved ``q = (rho, rho u_1..u_d[, E])``; primitive ``w = (rho, u_1..u_d[, p_th])``
+with the thermal pressure ``p_th = p - p_c(rho) = Gamma rho (e - e_c)``: limited
+reconstruction keeps it between neighbouring values, so a cold granular state
+(``p_th = 0``) is not pushed below its cold curve by the reconstruction.
 """
 from __future__ import annotations
 
@@ -45,7 +48,7 @@ class CompactionEuler:
     @property
     def primitive_names(self):
         axes = "xyz"[: self.dim]
-        return ("density",) + tuple(f"velocity_{a}" for a in axes) + (("pressure",) if self.full else ())
+        return ("density",) + tuple(f"velocity_{a}" for a in axes) + (("thermal_pressure",) if self.full else ())
 
     # -- thermodynamics ---------------------------------------------------
     def _internal_energy(self, q):
@@ -81,7 +84,8 @@ class CompactionEuler:
         vel = [q[1 + a] * inv for a in range(self.dim)]
         out = [rho, *vel]
         if self.full:
-            out.append(self.pressure(q))
+            e = self._internal_energy(q)
+            out.append(self.material.gruneisen * rho * (e - self.material.cold_energy(rho)))
         return jnp.stack(out)
 
     def to_conserved(self, w):
@@ -89,7 +93,7 @@ class CompactionEuler:
         vel = [w[1 + a] for a in range(self.dim)]
         out = [rho, *[rho * v for v in vel]]
         if self.full:
-            e = thermo.internal_energy(self.material, rho, w[self.dim + 1])
+            e = self.material.cold_energy(rho) + w[self.dim + 1] / (self.material.gruneisen * rho)
             out.append(rho * (e + 0.5 * sum(v * v for v in vel)))
         return jnp.stack(out)
 

@@ -64,6 +64,7 @@ def xt_map(ds, path, name="density"):
 def case_figures(ds, directory) -> list[Path]:
     """All figures of a result, written as ``<name>*.png`` in ``directory``."""
     directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
     name = ds.attrs.get("case_name", "result")
     out = []
     if "x" in ds.dims and "y" not in ds.dims:

@@ -14,6 +14,7 @@ import jax
 import jax.numpy as jnp
 
 from ..grid import GHOSTS
+from ..materials import thermo
 from ..pytree import pytree_dataclass
 from .signals import Signal
 
@@ -99,12 +100,13 @@ class ImposedPressure:
         # Outgoing invariant: across the wave entering through the lower face
         # u - w is constant (u + w at the upper face).
         sign = 1.0 if side == 0 else -1.0
-        if eq.full:
+        if eq.full:  # acoustic impedance; primitive w[-1] is the thermal pressure
             rho_b = rho_i
-            p_i = g[eq.dim + 1]
+            pc = thermo.cold_pressure(eq.material, rho_i)
+            p_i = g[eq.dim + 1] + pc
             z = rho_i * eq.sound_speed(eq.to_conserved(g)) + 1e-300
             un_b = un_i + sign * (pb - p_i) / z
-            g = g.at[eq.dim + 1].set(jnp.broadcast_to(pb, rho_i.shape))
+            g = g.at[eq.dim + 1].set(jnp.maximum(pb - pc, 0.0))
         else:
             rho_b = eq.material.density_from_cold_pressure(jnp.broadcast_to(pb, rho_i.shape), rho_i)
             un_b = un_i + sign * eq.material.riemann_invariant_increment(rho_i, rho_b)

@@ -1,0 +1,144 @@
+"""Schemes: flux consistency, limiters, conservation, boundaries, gravity, exact output times."""
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from conftest import case_dict
+from hertzflow.equations.compaction_euler import CompactionEuler
+from hertzflow.materials import HertzMaterial, IdealGas
+from hertzflow.numerics.fluxes import FLUXES
+from hertzflow.numerics.reconstruction import LIMITERS
+from hertzflow.simulation import Simulation, run
+
+HERTZ = HertzMaterial.from_grains(2700.0, 0.05, 5e10, 0.25, 0.6, gruneisen=0.5)
+
+
+def _states(eq, n=64, seed=0):
+    r = np.random.default_rng(seed)
+    rho = 2700.0 * r.uniform(0.55, 0.7, n)
+    w = [rho] + [r.normal(0, 20, n) for _ in range(eq.dim)]
+    if eq.full:
+        w.append(np.asarray(eq.material.cold_energy(jnp.asarray(rho))) * 0 + np.asarray(
+            __import__("hertzflow.materials.thermo", fromlist=["x"]).cold_pressure(eq.material, jnp.asarray(rho))) + r.uniform(1e3, 1e6, n))
+    return eq.to_conserved(jnp.asarray(np.stack(w)))
+
+
+@pytest.mark.parametrize("energy", ["barotropic", "full"])
+@pytest.mark.parametrize("dim", [1, 2, 3])
+@pytest.mark.parametrize("name", sorted(FLUXES))
+def test_flux_consistency(name, dim, energy):
+    eq = CompactionEuler(material=HERTZ, gravity=(0.0,) * dim, dim=dim, energy=energy)
+    q = _states(eq)
+    for axis in range(dim):
+        np.testing.assert_allclose(FLUXES[name](eq, q, q, axis), eq.flux(q, axis), rtol=1e-12, atol=1e-6)
+
+
+def test_primitive_round_trip():
+    for eq in (
+        CompactionEuler(material=HERTZ, gravity=(0.0, 0.0), dim=2, energy="full"),
+        CompactionEuler(material=IdealGas(gamma=1.4), gravity=(0.0,), dim=1, energy="full"),
+    ):
+        q = _states(eq) if eq.material is HERTZ else jnp.asarray([[1.0, 0.5], [0.2, -0.1], [2.5, 1.0]])
+        np.testing.assert_allclose(eq.to_conserved(eq.to_primitive(q)), q, rtol=1e-12)
+
+
+@pytest.mark.parametrize("name", sorted(LIMITERS))
+def test_limiters_tvd_region(name):
+    lim = LIMITERS[name]
+    a = jnp.linspace(-2, 2, 81)[:, None]
+    b = jnp.linspace(-2, 2, 81)[None, :]
+    s = np.asarray(lim(a, b))
+    A, B = np.broadcast_arrays(np.asarray(a), np.asarray(b))
+    assert np.all(s[A * B <= 0] == 0)  # extrema: no slope
+    same = A * B > 0
+    assert np.all(np.sign(s[same]) == np.sign(A[same]))
+    assert np.all(np.abs(s[same]) <= 2 * np.minimum(np.abs(A[same]), np.abs(B[same])) + 1e-15)
+    np.testing.assert_allclose(lim(jnp.asarray(0.3), jnp.asarray(0.3)), 0.3)  # linear data exact
+
+
+def _conservation_case(bc, energy, reconstruction="muscl-hancock", flux="rusanov"):
+    c = case_dict("riemann_1d")
+    c["material"]["energy"] = energy
+    if energy == "full":
+        c["material"]["gruneisen"] = 0.6
+    c["grid"]["cells"] = [200]
+    c["time"].update(end=0.02, outputs=2)
+    c["boundary"] = {"x_lower": bc, "x_upper": bc}
+    c["numerics"].update(reconstruction=reconstruction, flux=flux)
+    c["initial"]["left"]["velocity"] = 5.0
+    return c
+
+
+@pytest.mark.parametrize("energy", ["barotropic", "full"])
+@pytest.mark.parametrize("bc", ["periodic", "wall"])
+def test_conservation_to_round_off(bc, energy):
+    ds = run(_conservation_case(bc, energy))
+    dx = 30.0 / 200
+    mass = ds.density.sum("x").values * dx
+    np.testing.assert_allclose(mass, mass[0], rtol=1e-13)
+    if bc == "periodic":
+        mom = (ds.density * ds.velocity).sum("x").values * dx
+        scale = float((ds.density * np.abs(ds.velocity)).sum("x")[0]) * dx
+        np.testing.assert_allclose(mom, mom[0], atol=1e-12 * scale)
+    if energy == "full":
+        E = (ds.density * (ds.internal_energy + 0.5 * ds.velocity**2)).sum("x").values * dx
+        np.testing.assert_allclose(E, E[0], rtol=1e-12)
+
+
+def test_output_times_are_landed_exactly():
+    sim = Simulation.from_case(_conservation_case("periodic", "barotropic"), ["time.outputs=7", "time.end=0.0123"])
+    ds = sim.run()
+    np.testing.assert_array_equal(ds.time.values, [0.0123 * i / 7 for i in range(8)])
+
+
+def test_piston_drives_the_exact_shock():
+    """A piston at 5 m/s into grains at alpha = 0.61: plateau velocity = 5 m/s, RH shock speed."""
+    from hertzflow.analysis.chain_measure import continuum_piston_shock_speed
+
+    c = case_dict("riemann_1d")
+    c["grid"].update(lower=[0.0], upper=[20.0], cells=[800])
+    c["time"].update(end=0.005, outputs=2)
+    c["boundary"] = {"x_lower": {"type": "velocity", "value": 5.0}, "x_upper": "transmissive"}
+    c["initial"] = {"type": "uniform", "state": {"volume_fraction": 0.61}}
+    ds = run(c)
+    u = ds.velocity.isel(time=-1).values
+    x = ds.x.values
+    m = HERTZ
+    s = continuum_piston_shock_speed(m.k, m.critical_density, 2700 * 0.61, 5.0)
+    assert np.median(u[x < 0.5 * s * 0.005]) == pytest.approx(5.0, rel=2e-3)
+    front = x[np.argmin(np.abs(u - 2.5))]
+    assert front == pytest.approx(s * 0.005, abs=3 * 20.0 / 800)
+
+
+def test_imposed_pressure_holds_the_face_pressure():
+    """A pressure step p_b on loose-then-compacted grains: the face region reaches p_b."""
+    c = case_dict("riemann_1d")
+    c["grid"].update(lower=[0.0], upper=[20.0], cells=[400])
+    c["time"].update(end=0.004, outputs=2)
+    pb = 2.0e6
+    c["boundary"] = {"x_lower": {"type": "pressure", "value": pb}, "x_upper": "transmissive"}
+    c["initial"] = {"type": "uniform", "state": {"volume_fraction": 0.605}}
+    ds = run(c)
+    p = ds.pressure.isel(time=-1).values
+    assert np.median(p[5:40]) == pytest.approx(pb, rel=1e-2)
+
+
+def test_pulse_signal_shapes():
+    from hertzflow.numerics.signals import Signal
+
+    s = Signal(value=1.0, amplitude=2.0, start=0.1, duration=0.2, period=0.5, count=2, shape="half-sine")
+    t = jnp.asarray([0.0, 0.2, 0.35, 0.7, 1.2, 1.7])
+    np.testing.assert_allclose(s(t), [1.0, 3.0, 1.0, 3.0, 1.0, 1.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("energy", ["barotropic", "full"])
+def test_gravity_source_free_fall(energy):
+    """Uniform grains, periodic, gravity g: every cell accelerates as u = g t exactly."""
+    c = _conservation_case("periodic", energy)
+    c["initial"] = {"type": "uniform", "state": {"volume_fraction": 0.61, "velocity": 0.0}}
+    c["physics"] = {"gravity": [-9.81]}
+    ds = run(c)
+    t = ds.time.values[-1]
+    np.testing.assert_allclose(ds.velocity.isel(time=-1).values, -9.81 * t, rtol=1e-10)
+    if energy == "full":
+        np.testing.assert_allclose(ds.internal_energy.isel(time=-1), ds.internal_energy.isel(time=0), rtol=1e-9)
