@@ -21,6 +21,14 @@ from ..pytree import pytree_dataclass, static
 from .base import register_equations
 
 
+def _pack(like, items):
+    """Fields as the caller gave them: a stacked array, or a tuple (used inside
+    the step, where XLA fuses per-variable arrays better than stacked ones)."""
+    if isinstance(like, (tuple, list)):
+        return tuple(items)
+    return jnp.stack(items)
+
+
 @register_equations("compaction_euler")
 @pytree_dataclass
 class CompactionEuler:
@@ -86,7 +94,7 @@ class CompactionEuler:
         if self.full:
             e = self._internal_energy(q)
             out.append(self.material.gruneisen * rho * (e - self.material.cold_energy(rho)))
-        return jnp.stack(out)
+        return _pack(q, out)
 
     def to_conserved(self, w):
         rho = w[0]
@@ -95,7 +103,7 @@ class CompactionEuler:
         if self.full:
             e = self.material.cold_energy(rho) + w[self.dim + 1] / (self.material.gruneisen * rho)
             out.append(rho * (e + 0.5 * sum(v * v for v in vel)))
-        return jnp.stack(out)
+        return _pack(w, out)
 
     # -- fluxes -----------------------------------------------------------
     def flux(self, q, axis: int):
@@ -109,7 +117,7 @@ class CompactionEuler:
             out.append(f + p if a == axis else f)
         if self.full:
             out.append((q[self.dim + 1] + p) * un)
-        return jnp.stack(out)
+        return _pack(q, out)
 
     def signal_speeds(self, q, axis: int):
         """Slowest and fastest signal speeds ``(u_n - c, u_n + c)``."""
@@ -127,7 +135,7 @@ class CompactionEuler:
         out = [jnp.zeros_like(rho)] + [rho * self.gravity[a] for a in range(self.dim)]
         if self.full:
             out.append(sum(q[1 + a] * self.gravity[a] for a in range(self.dim)))
-        return jnp.stack(out)
+        return _pack(q, out)
 
     def admissible(self, q):
         """True where the state is physical: rho > 0, alpha <= 1 for grains,

@@ -1,7 +1,11 @@
 """Numerical fluxes: functions ``(equations, q_left, q_right, axis) -> F``, in a registry."""
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
+
+# States are stacked arrays or tuples of per-variable arrays: combine leaf-wise.
+_map = jax.tree_util.tree_map
 
 FLUXES = {}
 
@@ -19,7 +23,7 @@ def rusanov(eq, ql, qr, axis):
     """Local Lax-Friedrichs (Rusanov 1961; Toro 2009, sec. 10.5.1)."""
     fl, fr = eq.flux(ql, axis), eq.flux(qr, axis)
     s = jnp.maximum(eq.max_speed(ql, axis), eq.max_speed(qr, axis))
-    return 0.5 * (fl + fr) - 0.5 * s * (qr - ql)
+    return _map(lambda a, b, l, r: 0.5 * (a + b) - 0.5 * s * (r - l), fl, fr, ql, qr)
 
 
 @register_flux("hll")
@@ -33,5 +37,7 @@ def hll(eq, ql, qr, axis):
     # sl <= 0 <= sr, so this one formula covers the supersonic cases too.
     width = sr - sl
     safe = jnp.where(width > 0.0, width, 1.0)
-    f = (sr * fl - sl * fr + sl * sr * (qr - ql)) / safe
-    return jnp.where(width > 0.0, f, 0.5 * (fl + fr))
+    return _map(
+        lambda a, b, l, r: jnp.where(width > 0.0, (sr * a - sl * b + sl * sr * (r - l)) / safe, 0.5 * (a + b)),
+        fl, fr, ql, qr,
+    )
