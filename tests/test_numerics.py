@@ -18,8 +18,7 @@ def _states(eq, n=64, seed=0):
     rho = 2700.0 * r.uniform(0.55, 0.7, n)
     w = [rho] + [r.normal(0, 20, n) for _ in range(eq.dim)]
     if eq.full:
-        w.append(np.asarray(eq.material.cold_energy(jnp.asarray(rho))) * 0 + np.asarray(
-            __import__("hertzflow.materials.thermo", fromlist=["x"]).cold_pressure(eq.material, jnp.asarray(rho))) + r.uniform(1e3, 1e6, n))
+        w.append(r.uniform(1e3, 1e6, n))  # thermal pressure p - p_c
     return eq.to_conserved(jnp.asarray(np.stack(w)))
 
 

@@ -36,17 +36,18 @@ def test_continuum_speed_equals_chain_long_wave_speed():
     mat = HertzMaterial.from_grains(**BALLAST, critical_volume_fraction=0.6)
     K = grains.hertz_constant(5e10, 0.25, 0.05)
     m = grains.grain_mass(2700.0, 0.05)
+    # rel 1e-10: delta = 1 - rho_c v cancels at small forces (round-off ~ eps/delta)
     for F0 in (1.0, 1e2, 1e4, 1e6):
         delta = (F0 / K) ** (2 / 3) / 0.05
         rho = 2700.0 * 0.6 / (1 - delta)
         _, c2 = thermo.cold_pressure_and_stiffness(mat, jnp.asarray(rho))
-        assert np.sqrt(c2) == pytest.approx(grains.chain_sound_speed(K, m, 0.05, F0), rel=1e-12)
+        assert np.sqrt(c2) == pytest.approx(grains.chain_sound_speed(K, m, 0.05, F0), rel=1e-10)
 
 
 def test_full_energy_mie_gruneisen_sound_speed():
     mat = HertzMaterial.from_grains(**BALLAST, critical_volume_fraction=0.6, gruneisen=0.7)
     rho = jnp.asarray(2700.0 * np.linspace(0.55, 0.7, 50))
-    ec = mat.cold_energy(rho)
+    ec = thermo.cold_energy(mat, rho)
     e = ec + 250.0  # a thermal part
     p, c2 = thermo.sound_speed_squared(mat, rho, e)
     pc, dpc = thermo.cold_pressure_and_stiffness(mat, rho)

@@ -3,9 +3,42 @@
 Compaction-modified Euler equations with a Hertz contact energy (1D), extended
 by Finger-tensor invariants in 2D/3D.  See ``docs/theory.md``.
 """
-import jax
+import os
+
+
+def _tune_xla_cpu():
+    """Disable XLA:CPU's YNNPACK fusions for the versions where we measured them.
+
+    With jaxlib 0.10 the YNN fusion pass splits element-wise equation-of-state
+    code inside reductions (the CFL time step) into one materialised array per
+    operation: a max over the sound speed of 10^6 cells took 30 ms instead of
+    3.4 ms (docs/performance.md).  Only set for measured jaxlib versions (an
+    unknown flag aborts XLA), never over a user's own setting, and only takes
+    effect if no JAX computation ran before ``import hertzflow``.
+    Opt out with ``HERTZFLOW_XLA_DEFAULTS=0``.
+    """
+    if os.environ.get("HERTZFLOW_XLA_DEFAULTS", "1") == "0":
+        return
+    try:
+        import jaxlib
+
+        version = jaxlib.__version__
+    except Exception:  # pragma: no cover
+        return
+    flags = os.environ.get("XLA_FLAGS", "")
+    if version.startswith("0.10.") and "xla_cpu_experimental_ynn_fusion_type" not in flags:
+        os.environ["XLA_FLAGS"] = (flags + " --xla_cpu_experimental_ynn_fusion_type=").strip()
+
+
+_tune_xla_cpu()
+
+import jax  # noqa: E402
 
 # float64 by default; float32 is selected per run (numerics.precision).
 jax.config.update("jax_enable_x64", True)
 
 __version__ = "0.1.0"
+
+from .simulation import run  # noqa: E402
+
+__all__ = ["run", "__version__"]

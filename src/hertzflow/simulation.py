@@ -19,6 +19,7 @@ from . import __version__
 from . import assemble
 from .io.config import CaseConfig, load_case
 from .numerics.loop import DONE, DT_COLLAPSE, NONPHYSICAL, advance
+from .materials import thermo
 from .pytree import cast_floats
 
 
@@ -213,7 +214,7 @@ def _violations(eq, q_cell):
         out.append(f"volume fraction {rho / float(eq.material.grain_density):.6g} > 1")
     if eq.full and rho > 0:
         e = float(eq._internal_energy(q))
-        ec = float(eq.material.cold_energy(q[0]))
+        ec = float(thermo.cold_energy(eq.material, q[0]))
         if e - ec < 0:
             out.append(f"thermal energy e - e_c = {e - ec:.6g} J/kg < 0")
     return out

@@ -60,9 +60,9 @@ class CompactionEuler:
 
     # -- thermodynamics ---------------------------------------------------
     def _internal_energy(self, q):
-        rho = q[0]
-        kinetic = sum(q[1 + a] * q[1 + a] for a in range(self.dim)) / (2.0 * rho)
-        return (q[self.dim + 1] - kinetic) / rho
+        v = thermo.specific_volume(q[0])
+        kinetic = 0.5 * sum(q[1 + a] * q[1 + a] for a in range(self.dim)) * v
+        return (q[self.dim + 1] - kinetic) * v
 
     def pressure_and_c2(self, rho, e=None):
         """``(p, c^2)`` from density (and specific internal energy if full)."""
@@ -88,12 +88,12 @@ class CompactionEuler:
     # -- variables --------------------------------------------------------
     def to_primitive(self, q):
         rho = q[0]
-        inv = 1.0 / rho
+        inv = thermo.specific_volume(rho)
         vel = [q[1 + a] * inv for a in range(self.dim)]
         out = [rho, *vel]
         if self.full:
             e = self._internal_energy(q)
-            out.append(self.material.gruneisen * rho * (e - self.material.cold_energy(rho)))
+            out.append(self.material.gruneisen * rho * (e - thermo.cold_energy(self.material, rho)))
         return _pack(q, out)
 
     def to_conserved(self, w):
@@ -101,7 +101,7 @@ class CompactionEuler:
         vel = [w[1 + a] for a in range(self.dim)]
         out = [rho, *[rho * v for v in vel]]
         if self.full:
-            e = self.material.cold_energy(rho) + w[self.dim + 1] / (self.material.gruneisen * rho)
+            e = thermo.cold_energy(self.material, rho) + w[self.dim + 1] * thermo.specific_volume(rho) / self.material.gruneisen
             out.append(rho * (e + 0.5 * sum(v * v for v in vel)))
         return _pack(w, out)
 
@@ -109,7 +109,7 @@ class CompactionEuler:
     def flux(self, q, axis: int):
         """Physical flux along ``axis`` (0 = x)."""
         rho = q[0]
-        un = q[1 + axis] / rho
+        un = q[1 + axis] * thermo.specific_volume(rho)
         p = self.pressure(q)
         out = [q[1 + axis]]
         for a in range(self.dim):
@@ -121,12 +121,12 @@ class CompactionEuler:
 
     def signal_speeds(self, q, axis: int):
         """Slowest and fastest signal speeds ``(u_n - c, u_n + c)``."""
-        un = q[1 + axis] / q[0]
+        un = q[1 + axis] * thermo.specific_volume(q[0])
         c = self.sound_speed(q)
         return un - c, un + c
 
     def max_speed(self, q, axis: int):
-        un = q[1 + axis] / q[0]
+        un = q[1 + axis] * thermo.specific_volume(q[0])
         return jnp.abs(un) + self.sound_speed(q)
 
     def source(self, q):
@@ -147,6 +147,6 @@ class CompactionEuler:
             ok = ok & (rho <= self.material.grain_density)
         if self.full:
             e = self._internal_energy(q)
-            ec = self.material.cold_energy(rho)
+            ec = thermo.cold_energy(self.material, rho)
             ok = ok & (e - ec >= -1.0e-9 * (jnp.abs(ec) + jnp.abs(e)))
         return ok

@@ -8,8 +8,9 @@ A new energy law is one small class::
         grain_density: float
         stiffness: float
         gruneisen: float = 0.0
-        def cold_energy(self, rho):          # J/kg, element-wise, JAX-traceable
-            return self.stiffness * jnp.maximum(rho / self.grain_density - 0.6, 0.0) ** 3
+        def cold_energy(self, v):            # J/kg of the specific volume v = 1/rho
+            alpha = 1.0 / (self.grain_density * v)
+            return self.stiffness * jnp.maximum(alpha - 0.6, 0.0) ** 3
 
 Pressure, sound speed and their inverses then come from ``thermo`` by
 automatic differentiation.
@@ -31,12 +32,13 @@ def register_material(name: str):
 
 
 class Material:
-    """Base class: subclasses define ``cold_energy(rho)`` and a ``gruneisen`` field."""
+    """Base class: subclasses define ``cold_energy(v)`` (``v = 1/rho``) and a ``gruneisen`` field."""
 
     # Subclasses are pytree dataclasses with a ``grain_density`` field: the
     # bulk density per unit volume fraction (kg/m3; 1 for a plain gas).
 
-    def cold_energy(self, rho):
+    def cold_energy(self, v):
+        """Cold (contact) specific energy [J/kg] of the specific volume ``v`` [m^3/kg]."""
         raise NotImplementedError
 
     def volume_fraction(self, rho):

@@ -13,7 +13,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from ..pytree import pytree_dataclass
-from . import grains
+from . import grains, thermo
 from .base import Material, register_material
 
 
@@ -53,14 +53,17 @@ class HertzMaterial(Material):
     def critical_density(self):
         return self.grain_density * self.critical_volume_fraction
 
-    def cold_energy(self, rho):
-        # delta^(5/2) written as delta^2 sqrt(delta) so that the derived
-        # pressure and sound speed are polynomials and square roots (no pow),
-        # with the double-where guard that keeps the derivative finite at 0.
-        d = 1.0 - self.critical_density / rho
+    def cold_energy(self, v):
+        """``k delta^(5/2)`` with ``delta = 1 - rho_c v`` (``v`` specific volume, m^3/kg).
+
+        Written ``k delta^3 rsqrt(delta)`` so that the derived pressure and
+        sound speed are products of ``delta`` and ``rsqrt(delta)`` (no pow, no
+        division); the double-where guard keeps derivatives finite at 0.
+        """
+        d = 1.0 - self.critical_density * v
         inside = d > 0.0
         ds = jnp.where(inside, d, 1.0)
-        return jnp.where(inside, self.k * ds * ds * jnp.sqrt(ds), 0.0)
+        return jnp.where(inside, self.k * ds * ds * ds * thermo.rsqrt(ds), 0.0)
 
     def density_from_cold_pressure(self, p, rho_guess):
         d = (jnp.maximum(p, 0.0) / (2.5 * self.k * self.critical_density)) ** (2.0 / 3.0)

@@ -19,5 +19,5 @@ class IdealGas(Material):
     def gruneisen(self):
         return self.gamma - 1.0
 
-    def cold_energy(self, rho):
-        return jnp.zeros_like(rho)
+    def cold_energy(self, v):
+        return jnp.zeros_like(v)

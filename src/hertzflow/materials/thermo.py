@@ -1,14 +1,20 @@
 """Thermodynamics derived from an energy law by automatic differentiation.
 
-A material only supplies its cold (contact) energy ``e_c(rho)`` [J/kg] and,
-for the full-energy variant, a Gruneisen coefficient.  Everything else is
-derived here, once, with forward-mode derivatives (``jax.jvp`` with a unit
-tangent is the element-wise derivative of an element-wise law):
+A material supplies its cold (contact) energy as a function of the specific
+volume, ``e_c(v)`` [J/kg] with ``v = 1/rho`` [m^3/kg], and a Gruneisen
+coefficient for the full-energy variant.  Everything else is derived here
+with forward-mode derivatives (``jax.jvp`` with a unit tangent is the
+element-wise derivative of an element-wise law):
 
-    p_c = rho^2 de_c/drho                                  (model.md section 1)
-    c_c^2 = dp_c/drho                                       (barotropic)
+    p_c   = -de_c/dv                                       (model.md: p = rho^2 de/drho)
+    c_c^2 = dp_c/drho = v^2 d^2e_c/dv^2                     (barotropic)
     p(rho, e) = p_c + Gamma rho (e - e_c)                   (Mie-Gruneisen)
     c^2 = dp/drho|_e + p/rho^2 dp/de|_rho                   (isentropic sound speed)
+
+Differentiating in ``v`` rather than ``rho`` is the same thermodynamics
+(``rho^2 d/drho = -d/dv``) without the divisions that the chain rule through
+``1/rho`` would add to every evaluation: the one division, ``v = 1/rho``, is
+shared with the velocity ``u = (rho u) v``.
 """
 from __future__ import annotations
 
@@ -16,38 +22,59 @@ import jax
 import jax.numpy as jnp
 
 
-def _derivative(f, x):
-    """Element-wise derivative of the element-wise function ``f`` at ``x``."""
+def _jvp1(f, x):
     return jax.jvp(f, (x,), (jnp.ones_like(x),))
 
 
+def specific_volume(rho):
+    return 1.0 / rho
+
+
+def cold_energy(material, rho):
+    """``e_c(rho)`` [J/kg]."""
+    return material.cold_energy(specific_volume(rho))
+
+
 def cold_pressure(material, rho):
-    """Contact pressure ``p_c = rho^2 de_c/drho`` [Pa]."""
-    _, de = _derivative(material.cold_energy, rho)
-    return rho * rho * de
+    """Contact pressure ``p_c = -de_c/dv = rho^2 de_c/drho`` [Pa]."""
+    _, de = _jvp1(material.cold_energy, specific_volume(rho))
+    return -de
 
 
 def cold_pressure_and_stiffness(material, rho):
     """``(p_c, dp_c/drho)``: the barotropic pressure and squared sound speed."""
-    return _derivative(lambda r: cold_pressure(material, r), rho)
+    v = specific_volume(rho)
+    minus_p, d2e = _jvp1(lambda s: _jvp1(material.cold_energy, s)[1], v)
+    return -minus_p, v * v * d2e
 
 
 def pressure(material, rho, e):
     """Mie-Gruneisen pressure with the cold curve of ``material`` [Pa]."""
-    ec = material.cold_energy(rho)
-    return cold_pressure(material, rho) + material.gruneisen * rho * (e - ec)
+    v = specific_volume(rho)
+    ec, de = _jvp1(material.cold_energy, v)
+    return -de + material.gruneisen * rho * (e - ec)
 
 
 def sound_speed_squared(material, rho, e):
-    """Isentropic ``c^2 = dp/drho|_e + (p/rho^2) dp/de|_rho`` [m^2/s^2]."""
-    p, dp_drho = jax.jvp(lambda r: pressure(material, r, e), (rho,), (jnp.ones_like(rho),))
-    _, dp_de = jax.jvp(lambda s: pressure(material, rho, s), (e,), (jnp.ones_like(e),))
-    return p, dp_drho + p / (rho * rho) * dp_de
+    """``(p, c^2)`` with ``c^2 = dp/drho|_e + (p/rho^2) dp/de|_rho`` [Pa, m^2/s^2]."""
+    v = specific_volume(rho)
+    g = material.gruneisen
+
+    def cold(s):  # (e_c, -p_c) and their v-derivatives in one pass
+        return _jvp1(material.cold_energy, s)
+
+    (ec, de), (dec, d2e) = jax.jvp(cold, (v,), (jnp.ones_like(v),))
+    pc = -de
+    p = pc + g * rho * (e - ec)
+    # d/drho = -v^2 d/dv at fixed e:  dp_c/drho = v^2 e_c'',  d(e_c)/drho = -v^2 e_c' = p_c v^2
+    dp_drho = v * v * d2e + g * (e - ec) - g * rho * (pc * v * v)
+    dp_de = g * rho
+    return p, dp_drho + p * v * v * dp_de
 
 
 def internal_energy(material, rho, p):
     """Invert the Mie-Gruneisen law: ``e = e_c + (p - p_c) / (Gamma rho)``."""
-    return material.cold_energy(rho) + (p - cold_pressure(material, rho)) / (material.gruneisen * rho)
+    return cold_energy(material, rho) + (p - cold_pressure(material, rho)) / (material.gruneisen * rho)
 
 
 def density_from_cold_pressure(material, p, rho_guess, iterations=30):
@@ -71,7 +98,7 @@ def riemann_invariant_increment(material, rho_a, rho_b, nodes=8):
     half = 0.5 * (rho_b - rho_a)
     mid = 0.5 * (rho_b + rho_a)
     total = jnp.zeros_like(rho_a)
-    for xi, wi in zip(_GL[nodes][0], _GL[nodes][1]):
+    for xi, wi in zip(*_GL[nodes]):
         r = mid + half * xi
         _, c2 = cold_pressure_and_stiffness(material, r)
         total = total + wi * jnp.sqrt(jnp.maximum(c2, 0.0)) / r
@@ -81,9 +108,25 @@ def riemann_invariant_increment(material, rho_a, rho_b, nodes=8):
 def _gauss_legendre(n):
     import numpy as np
 
-    return tuple(float(v) for v in np.polynomial.legendre.leggauss(n)[0]), tuple(
-        float(v) for v in np.polynomial.legendre.leggauss(n)[1]
-    )
+    x, w = np.polynomial.legendre.leggauss(n)
+    return tuple(map(float, x)), tuple(map(float, w))
 
 
 _GL = {n: _gauss_legendre(n) for n in (4, 8, 16)}
+
+
+@jax.custom_jvp
+def rsqrt(x):
+    """``1/sqrt(x)`` whose derivatives are products (``d rsqrt = -r^3/2``), no divisions.
+
+    Energy laws with half-integer powers (Hertz: ``delta^(5/2) = delta^3 rsqrt(delta)``)
+    then differentiate into polynomials of ``delta`` and ``rsqrt(delta)``.
+    """
+    return jax.lax.rsqrt(x)
+
+
+@rsqrt.defjvp
+def _rsqrt_jvp(primals, tangents):
+    (x,), (t,) = primals, tangents
+    r = rsqrt(x)
+    return r, -0.5 * r * r * r * t

@@ -49,9 +49,18 @@ def flux_divergence(scheme, eq, faces, q, t, dt, dx):
     ``q_half`` is the state at which the source is evaluated: the Hancock
     half-step cell state (second order in time), or ``q`` for Godunov.
     """
+    w = pad(eq, faces, eq.to_primitive(q), t, GHOSTS)
+    return _divergence(scheme, eq, w, dt, dx)
+
+
+def flux_divergence_padded(scheme, eq, qp, dt, dx):
+    """The same on a conserved state that already carries its ghost layers."""
+    return _divergence(scheme, eq, eq.to_primitive(qp), dt, dx)
+
+
+def _divergence(scheme, eq, w, dt, dx):
     dim = eq.dim
     ng = GHOSTS
-    w = pad(eq, faces, eq.to_primitive(q), t, ng)
     n_pad = w.shape[1:]
     numflux = FLUXES[scheme.flux]
 
