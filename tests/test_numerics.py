@@ -141,3 +141,44 @@ def test_gravity_source_free_fall(energy):
     np.testing.assert_allclose(ds.velocity.isel(time=-1).values, -9.81 * t, rtol=1e-10)
     if energy == "full":
         np.testing.assert_allclose(ds.internal_energy.isel(time=-1), ds.internal_energy.isel(time=0), rtol=1e-9)
+
+
+@pytest.mark.parametrize("axis", ["x", "y"])
+def test_2d_grid_reproduces_the_1d_solution(axis):
+    """The same code path in 2D: a Riemann problem along x (or y), uniform across.
+
+    Every row equals every other to round-off (1e-14), nothing moves across, and the
+    rows match the 1D solution to a small fraction of its own error against
+    the exact one (the unsplit CFL step is shorter in 2D: cfl / (s_x/dx + s_y/dy)).
+    """
+    from hertzflow.exact import riemann_hertz
+
+    c = case_dict("riemann_1d")
+    c["grid"]["cells"] = [200]
+    c["time"].update(end=0.005, outputs=1)
+    ds1 = run(c)
+    c2 = case_dict("riemann_1d")
+    n_across = 4
+    if axis == "x":
+        c2["grid"] = {"lower": [-20.0, 0.0], "upper": [10.0, 0.6], "cells": [200, n_across]}
+        c2["boundary"] = {"x_lower": "transmissive", "x_upper": "transmissive", "y_lower": "periodic", "y_upper": "periodic"}
+    else:
+        c2["grid"] = {"lower": [0.0, -20.0], "upper": [0.6, 10.0], "cells": [n_across, 200]}
+        c2["boundary"] = {"x_lower": "wall", "x_upper": "wall", "y_lower": "transmissive", "y_upper": "transmissive"}
+        c2["initial"]["axis"] = "y"
+    c2["time"].update(end=0.005, outputs=1)
+    ds2 = run(c2)
+    rho1 = ds1.density.isel(time=-1).values
+    rho2 = ds2.density.isel(time=-1).values
+    along = rho2 if axis == "x" else rho2.T
+    for j in range(1, n_across):
+        np.testing.assert_allclose(along[:, j], along[:, 0], rtol=1e-14)  # ulp: SIMD lanes
+    across = ds2["velocity_y" if axis == "x" else "velocity_x"].isel(time=-1).values
+    assert np.max(np.abs(across)) < 1e-11  # m/s, against u* = 13 m/s: round-off of the ulp above
+    m = HERTZ
+    x = ds1.x.values
+    exact = riemann_hertz.solve(m.k, m.critical_density, (2700 * 0.61, 0.0), (2700 * 0.59, 0.0)).sample(x, 0.005)[0]
+    err1 = np.mean(np.abs(rho1 - exact))
+    err2 = np.mean(np.abs(along[:, 0] - exact))
+    assert err2 < 1.3 * err1
+    assert np.mean(np.abs(along[:, 0] - rho1)) < 0.3 * err1

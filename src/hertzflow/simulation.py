@@ -118,7 +118,7 @@ class Simulation:
             chunk = 8
             for t_out in self.output_times()[1:]:
                 while t < t_out:
-                    q_start, t_start = jnp.copy(q), t
+                    q_start, t_start = q, t  # kept for the replay (advance does not donate q)
                     w0 = _time.perf_counter()
                     q, t_dev, n, status = advance(self.scheme, self.eq, self.faces, q, t, t_out, chunk, dx, dt_min)
                     status = int(status)

@@ -24,7 +24,7 @@ def _check(eq, q):
     return ok
 
 
-@functools.partial(jax.jit, static_argnames=("scheme",), donate_argnames=("q",))
+@functools.partial(jax.jit, static_argnames=("scheme",))
 def advance(scheme, eq, faces, q, t, t_stop, max_steps, dx, dt_min):
     """Advance from ``t`` towards ``t_stop``; returns ``(q, t, steps, status)``."""
     t = jnp.asarray(t, jnp.float64)

@@ -1,0 +1,79 @@
+"""Property-based tests (hypothesis) of the physics kernels and of input validation."""
+import jax.numpy as jnp
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from conftest import EXAMPLES
+from hertzflow.equations.compaction_euler import CompactionEuler
+from hertzflow.io.config import CaseError, load_case
+from hertzflow.materials import HertzMaterial, thermo
+from hertzflow.numerics.fluxes import FLUXES
+
+MAT = HertzMaterial.from_grains(2700.0, 0.05, 5e10, 0.25, 0.6, gruneisen=0.8)
+EQ = {e: CompactionEuler(material=MAT, gravity=(0.0,), dim=1, energy=e) for e in ("barotropic", "full")}
+SETTINGS = settings(max_examples=60, deadline=None)
+
+alphas = st.floats(0.05, 0.97)
+speeds = st.floats(-300.0, 300.0)
+thermal = st.floats(0.0, 1e7)
+
+
+def _state(eq, alpha, u, pth):
+    w = [np.array([2700.0 * alpha]), np.array([u])] + ([np.array([pth])] if eq.full else [])
+    return eq.to_conserved(jnp.asarray(np.stack(w)))
+
+
+@SETTINGS
+@given(alphas, thermal)
+def test_pressure_and_squared_sound_speed_non_negative(alpha, pth):
+    rho = jnp.asarray([2700.0 * alpha])
+    p, c2 = thermo.cold_pressure_and_stiffness(MAT, rho)
+    assert p[0] >= 0 and c2[0] >= 0
+    q = _state(EQ["full"], alpha, 0.0, pth)
+    assert EQ["full"].pressure(q)[0] >= p[0] - 1e-9 * abs(p[0]) and EQ["full"].sound_speed(q)[0] >= 0
+
+
+@SETTINGS
+@given(st.floats(0.05, 0.6))
+def test_loose_grains_are_exactly_energy_free(alpha):
+    rho = jnp.asarray([2700.0 * alpha])
+    assert float(thermo.cold_energy(MAT, rho)[0]) == 0.0
+    p, c2 = thermo.cold_pressure_and_stiffness(MAT, rho)
+    assert float(p[0]) == 0.0 and float(c2[0]) == 0.0
+
+
+@SETTINGS
+@given(st.sampled_from(sorted(FLUXES)), st.sampled_from(["barotropic", "full"]), alphas, speeds, thermal, alphas, speeds, thermal)
+def test_numerical_flux_consistency_and_mirror_symmetry(name, energy, a1, u1, p1, a2, u2, p2):
+    eq = EQ[energy]
+    ql, qr = _state(eq, a1, u1, p1), _state(eq, a2, u2, p2)
+    f = FLUXES[name]
+    np.testing.assert_allclose(f(eq, ql, ql, 0), eq.flux(ql, 0), rtol=1e-12, atol=1e-9)
+    mirror = jnp.asarray([1.0, -1.0] + ([1.0] if eq.full else []))[:, None]
+    # reflecting x -> -x swaps the sides and flips momentum and the mass/energy fluxes
+    f_ref = f(eq, mirror * qr, mirror * ql, 0)
+    np.testing.assert_allclose(f_ref, -mirror * f(eq, ql, qr, 0), rtol=1e-11, atol=1e-6)
+
+
+KEYS = {
+    "material.young_modulus": st.floats(-1e12, 0.0),
+    "material.grain_density": st.floats(-1e4, 0.0),
+    "material.critical_volume_fraction": st.one_of(st.floats(-5.0, 0.0), st.floats(1.0, 5.0)),
+    "time.cfl": st.one_of(st.floats(-1.0, 0.0), st.floats(1.0001, 10.0)),
+    "time.end": st.floats(-1.0, 0.0),
+    "initial.left.volume_fraction": st.one_of(st.floats(-1.0, 0.0), st.floats(1.0, 3.0)),
+}
+
+
+@SETTINGS
+@given(st.sampled_from(sorted(KEYS)).flatmap(lambda k: st.tuples(st.just(k), KEYS[k])))
+def test_out_of_range_values_are_named_in_one_line(item):
+    key, value = item
+    try:
+        load_case(EXAMPLES / "riemann_1d.toml", {key: value})
+    except CaseError as err:
+        msg = str(err)
+        assert key in msg and "\n" not in msg
+    else:
+        raise AssertionError(f"{key} = {value} was accepted")
