@@ -21,6 +21,8 @@ def _parser():
     r.add_argument("--output", "-o", default="results", help="output directory (default: results)")
     r.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     r.add_argument("--no-figures", action="store_true")
+    r.add_argument("--restart", metavar="DIR", default=None,
+                   help="continue the run whose output (and checkpoint) is in DIR; writes there")
 
     sub.add_parser("cases", help="list the shipped example cases")
 
@@ -85,12 +87,13 @@ def _dispatch(args) -> int:
         if kind is not None:
             return STUDIES[kind](case, args.overrides, Path(args.output), progress=not args.quiet)
         sim = Simulation.from_case(case, args.overrides)  # validates before any compute
+        out = Path(args.restart) if args.restart else Path(args.output)
         try:
-            ds = sim.run(output=args.output, progress=not args.quiet, figures=False if args.no_figures else None)
+            ds = sim.run(output=out, progress=not args.quiet, figures=False if args.no_figures else None,
+                         restart=args.restart is not None)
         except NonPhysicalError as err:
             print(f"hertzflow: run stopped: {err}", file=sys.stderr)
             return 3
-        out = Path(args.output)
         print(f"wrote {out / (sim.cfg.name + '.nc')}")
         errs = {k: v for k, v in ds.attrs.items() if k.startswith("l1_error_")}
         if errs:

@@ -4,8 +4,8 @@
 """
 from __future__ import annotations
 
-import copy
 import dataclasses
+import json
 import time as _time
 from pathlib import Path
 
@@ -17,7 +17,7 @@ import xarray as xr
 
 from . import __version__
 from . import assemble
-from .io.config import CaseConfig, load_case
+from .io.config import CaseConfig, CaseError, load_case
 from .numerics.loop import DONE, DT_COLLAPSE, NONPHYSICAL, advance
 from .materials import thermo
 from .pytree import cast_floats
@@ -73,8 +73,15 @@ class Simulation:
         return [self.cfg.time.end * i / n for i in range(n + 1)]
 
     # -- the run --------------------------------------------------------------
-    def run(self, output=None, progress=False, figures=None):
+    def run(self, output=None, progress=False, figures=None, restart=False):
+        """Run to ``time.end``; with ``restart``, continue from ``output``'s checkpoint.
+
+        Returns the ``xarray.Dataset`` of all snapshots (read back from
+        ``output/<name>.nc`` when writing to disk).
+        """
         from .analysis import exact_for_case
+        from .io import checkpoint as ck
+        from .io.netcdf import SnapshotWriter
 
         cfg = self.cfg
         exact = exact_for_case.exact_solution(self) if cfg.output.exact else None
@@ -89,34 +96,56 @@ class Simulation:
             "precision": cfg.numerics.precision,
             "source": "hertzflow " + __version__,
         }
+        out_dir = Path(output) if output is not None else None
+        path = out_dir / f"{cfg.name}.nc" if out_dir is not None else None
+        checkpoints = out_dir is not None and cfg.output.checkpoints
+        snapshots = []  # in memory when not writing to disk
         writer = None
-        path = None
-        if output is not None:
-            from .io.netcdf import SnapshotWriter
+        stats = dict(steps=0, wall=0.0, compile=0.0)
 
-            path = Path(output) / f"{cfg.name}.nc"
-            writer = SnapshotWriter(path, self.grid, names, attrs)
-        snapshots = []
+        if restart:
+            if out_dir is None:
+                raise CaseError("--restart needs the output directory of the interrupted run")
+            c = self._load_checkpoint(out_dir)
+            q = jnp.asarray(c.q, self.dtype)
+            t, stats["steps"], done = c.t, c.steps, c.snapshots
+            writer = SnapshotWriter.resume(path, self.grid, names, done)
+        else:
+            if out_dir is not None:
+                writer = SnapshotWriter(path, self.grid, names, attrs)
+                ck.path_for(out_dir, cfg.name).unlink(missing_ok=True)
+            q, t, done = self.initial_state(), 0.0, 0
 
         def record(t, q):
             f = self.fields(q)
             if exact:
                 f.update({f"{k}_exact": v for k, v in exact(t).items()})
-            snapshots.append((t, f))
             if writer:
                 writer.append(t, f)
+            else:
+                snapshots.append((t, f))
 
-        q = self.initial_state()
-        t = 0.0
-        record(t, q)
+        def save_checkpoint(t, q):
+            if checkpoints:
+                ck.save(out_dir, cfg.name, ck.Checkpoint(np.asarray(q), t, stats["steps"], writer.count,
+                                                           self.resolved, __version__))
+                stats["last_checkpoint"] = _time.perf_counter()
+
+        if not restart:
+            record(t, q)
+            done = 1
+            save_checkpoint(t, q)
+        stats["last_checkpoint"] = _time.perf_counter()
         dt_min = cfg.time.dt_min or 1e-12 * cfg.time.end
         dx = tuple(jnp.asarray(v, self.dtype) for v in self.grid.dx)
-        stats = dict(steps=0, wall=0.0, compile=0.0)
         bar = _Progress(cfg.name, cfg.time.end, self.grid.size) if progress else None
+        if bar:
+            bar.update(t, stats)
         status_text = "completed"
+        first = True
         try:
             chunk = 8
-            for t_out in self.output_times()[1:]:
+            for t_out in self.output_times()[done:]:
                 while t < t_out:
                     q_start, t_start = q, t  # kept for the replay (advance does not donate q)
                     w0 = _time.perf_counter()
@@ -125,8 +154,9 @@ class Simulation:
                     n = int(n)
                     t = float(t_dev)
                     wall = _time.perf_counter() - w0
-                    if stats["steps"] == 0:
+                    if first:
                         stats["compile"] = wall  # first call: compile + a few steps
+                        first = False
                     else:
                         stats["wall"] += wall
                         stats["timed_steps"] = stats.get("timed_steps", 0) + n
@@ -142,32 +172,48 @@ class Simulation:
                         if writer:
                             writer.set_attrs(status=status_text, stop_time=t, steps=stats["steps"])
                         raise NonPhysicalError(diag["message"], diag)
+                    if t < t_out and _time.perf_counter() - stats["last_checkpoint"] > cfg.output.checkpoint_interval:
+                        save_checkpoint(t, q)
                 record(t, q)
+                save_checkpoint(t, q)
         finally:
             if bar:
                 bar.close()
-            if writer:
+            if writer and status_text == "completed":
                 rate = stats.get("timed_steps", 0) * self.grid.size / stats["wall"] if stats["wall"] > 0 else 0.0
-                writer.set_attrs(
-                    status=status_text, steps=stats["steps"], cell_updates_per_second=rate
-                )
-                writer.close()
+                writer.set_attrs(status=status_text, steps=stats["steps"], cell_updates_per_second=rate)
 
-        ds = _dataset(self, snapshots, attrs)
-        ds.attrs.update(status=status_text, steps=stats["steps"])
+        if writer:
+            with xr.open_dataset(path) as f:
+                ds = f.load()
+        else:
+            ds = _dataset(self, snapshots, attrs)
+            ds.attrs.update(status=status_text, steps=stats["steps"])
         if exact:
-            errs = exact_for_case.l1_errors(self, ds)
-            ds.attrs.update({f"l1_error_{k}": v for k, v in errs.items()})
-            if path is not None:
-                import h5netcdf
-
-                with h5netcdf.File(path, "a") as f:
-                    f.attrs.update({f"l1_error_{k}": v for k, v in errs.items()})
+            errs = {f"l1_error_{k}": v for k, v in exact_for_case.l1_errors(self, ds).items()}
+            ds.attrs.update(errs)
+            if writer:
+                writer.set_attrs(**errs)
         if path is not None and (cfg.output.figures if figures is None else figures):
             from .io import figures as F
 
-            F.case_figures(ds, Path(output))
+            F.case_figures(ds, out_dir)
         return ds
+
+    def _load_checkpoint(self, out_dir):
+        from .io import checkpoint as ck
+
+        p = ck.path_for(out_dir, self.cfg.name)
+        if not p.exists():
+            raise CaseError(f"--restart {out_dir}: no checkpoint {p.name} there (was the run started with --output {out_dir}?)")
+        c = ck.load(out_dir, self.cfg.name)
+        diff = ck.first_difference(json.loads(json.dumps(self.resolved)), c.case)
+        if diff:
+            raise CaseError(f"--restart {out_dir}: the checkpoint belongs to a different case (they differ at {diff})")
+        if c.q.shape != (self.eq.nvar,) + tuple(self.grid.cells):
+            raise CaseError(f"--restart {out_dir}: checkpoint state has shape {c.q.shape}, the case needs "
+                            f"{(self.eq.nvar,) + tuple(self.grid.cells)}")
+        return c
 
     def _replay(self, q_start, t_start, t_out, steps, dx, dt_min):
         if steps <= 0:
@@ -296,10 +342,11 @@ class _Progress:
         self.p.stop()
 
 
-def run(case, overrides=None, output=None, progress=False, figures=None) -> xr.Dataset:
+def run(case, overrides=None, output=None, progress=False, figures=None, restart=False) -> xr.Dataset:
     """Run a case (path, TOML dict or config) and return its ``xarray.Dataset``.
 
     ``overrides``: ``["section.key=value", ...]`` or ``{"section.key": value}``.
-    ``output``: a directory for ``<name>.nc`` and figures (None: in memory only).
+    ``output``: a directory for ``<name>.nc``, the checkpoint and figures (None: in memory only).
+    ``restart``: continue from the checkpoint in ``output`` (bit for bit as if never stopped).
     """
-    return Simulation.from_case(case, overrides).run(output=output, progress=progress, figures=figures)
+    return Simulation.from_case(case, overrides).run(output=output, progress=progress, figures=figures, restart=restart)

@@ -1,0 +1,45 @@
+"""Atomic file updates: write beside the target, fsync, rename over it.
+
+A process killed at any instant leaves either the old file or the new one,
+never a half-written file (POSIX ``rename`` is atomic within a file system).
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+from pathlib import Path
+
+
+@contextlib.contextmanager
+def replacing(path, copy_existing=False):
+    """Yield a temporary path to write; on success it replaces ``path`` atomically.
+
+    With ``copy_existing`` the temporary file starts as a copy of ``path``
+    (to append to it).  On an exception the temporary file is removed and
+    ``path`` is untouched.
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        if copy_existing and path.exists():
+            shutil.copyfile(path, tmp)
+        yield tmp
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+        _fsync_dir(path.parent)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def _fsync_dir(directory):
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:  # pragma: no cover - platforms without directory fds
+        return
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)

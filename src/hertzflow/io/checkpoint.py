@@ -1,0 +1,75 @@
+"""Checkpoints: the conserved state, time and counters of a run, written atomically.
+
+``DIR/<name>.checkpoint.npz`` holds what a restart needs to continue and end
+bit for bit where the uninterrupted run would: the state ``q`` at time ``t``
+(a restart continues towards the same next output time, and every step
+depends only on ``q``, ``t`` and that target), the number of snapshots
+already in ``DIR/<name>.nc`` and the resolved case it belongs to.
+"""
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .atomic import replacing
+
+
+@dataclasses.dataclass
+class Checkpoint:
+    q: np.ndarray
+    t: float
+    steps: int
+    snapshots: int
+    case: dict
+    version: str
+
+
+def path_for(directory, name) -> Path:
+    return Path(directory) / f"{name}.checkpoint.npz"
+
+
+def save(directory, name, ck: Checkpoint) -> Path:
+    path = path_for(directory, name)
+    buf = io.BytesIO()
+    np.savez(
+        buf,
+        q=np.asarray(ck.q),
+        t=np.float64(ck.t),
+        steps=np.int64(ck.steps),
+        snapshots=np.int64(ck.snapshots),
+        case=np.frombuffer(json.dumps(ck.case, sort_keys=True).encode(), dtype=np.uint8),
+        version=np.frombuffer(ck.version.encode(), dtype=np.uint8),
+    )
+    with replacing(path) as tmp:
+        tmp.write_bytes(buf.getvalue())
+    return path
+
+
+def load(directory, name) -> Checkpoint:
+    path = path_for(directory, name)
+    with np.load(path) as z:
+        return Checkpoint(
+            q=z["q"],
+            t=float(z["t"]),
+            steps=int(z["steps"]),
+            snapshots=int(z["snapshots"]),
+            case=json.loads(bytes(z["case"]).decode()),
+            version=bytes(z["version"]).decode(),
+        )
+
+
+def first_difference(a, b, prefix=""):
+    """The first key (dotted) where two resolved cases differ, or None."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in sorted(set(a) | set(b)):
+            if k not in a or k not in b:
+                return f"{prefix}{k}"
+            d = first_difference(a[k], b[k], f"{prefix}{k}.")
+            if d:
+                return d
+        return None
+    return None if a == b else prefix.rstrip(".")
