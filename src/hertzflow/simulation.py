@@ -100,7 +100,7 @@ class Simulation:
         path = out_dir / f"{cfg.name}.nc" if out_dir is not None else None
         checkpoints = out_dir is not None and cfg.output.checkpoints
         snapshots = []  # in memory when not writing to disk
-        writer = None
+        writer = vtk_series = None
         stats = dict(steps=0, wall=0.0, compile=0.0)
 
         if restart:
@@ -110,9 +110,17 @@ class Simulation:
             q = jnp.asarray(c.q, self.dtype)
             t, stats["steps"], done = c.t, c.steps, c.snapshots
             writer = SnapshotWriter.resume(path, self.grid, names, done)
+            if cfg.output.vtk:
+                from .io.vtk import VTKSeries
+
+                vtk_series = VTKSeries(out_dir, cfg.name, self.grid, resume_count=done)
         else:
             if out_dir is not None:
                 writer = SnapshotWriter(path, self.grid, names, attrs)
+                if cfg.output.vtk:
+                    from .io.vtk import VTKSeries
+
+                    vtk_series = VTKSeries(out_dir, cfg.name, self.grid)
                 ck.path_for(out_dir, cfg.name).unlink(missing_ok=True)
             q, t, done = self.initial_state(), 0.0, 0
 
@@ -122,6 +130,8 @@ class Simulation:
                 f.update({f"{k}_exact": v for k, v in exact(t).items()})
             if writer:
                 writer.append(t, f)
+                if vtk_series:
+                    vtk_series.append(t, f)
             else:
                 snapshots.append((t, f))
 

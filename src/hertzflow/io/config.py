@@ -209,6 +209,7 @@ InitialConfig = Annotated[
 class OutputConfig(_Strict):
     figures: bool = True
     exact: bool = Field(True, description="compare with the exact solution when the case has one")
+    vtk: bool = Field(False, description="also write a ParaView time series: DIR/<name>.pvd + DIR/<name>_vtk/*.vti")
     checkpoints: bool = Field(True, description="write DIR/<name>.checkpoint.npz (for --restart)")
     checkpoint_interval: Annotated[float, Field(gt=0)] = Field(
         300.0, description="wall-clock seconds between checkpoints (also written at every snapshot) [s]"
