@@ -115,3 +115,19 @@ def test_nonphysical_run_stops_with_diagnostic_and_keeps_snapshots(tmp_path, cap
     code = cli.main(["run", str(EXAMPLES / "riemann_1d.toml"), "-o", str(tmp_path / "c"), "-q"] + sum([["--set", o] for o in over], []))
     err = capsys.readouterr().err
     assert code == 3 and "t = " in err and "cell [" in err
+
+
+def test_probes_record_every_step(tmp_path):
+    probes = 'output.probes=[{name="a", position=[-5.0]}, {name="b", position=[3.0]}]'
+    ds = run(EXAMPLES / "riemann_1d.toml", ["grid.cells=[300]", "time.outputs=2", probes], output=tmp_path)
+    assert ds.sizes["probe_time"] == ds.attrs["steps"] and list(ds.probe.values) == ["a", "b"]
+    # the probe sample at an output time is the snapshot's value in that cell
+    for j in range(2):
+        i = int(np.argmin(np.abs(ds.x.values - ds.probe_x.values[j])))
+        k = int(np.argmin(np.abs(ds.probe_time.values - ds.time.values[-1])))
+        assert ds.probe_time.values[k] == ds.time.values[-1]
+        assert ds.probe_pressure.values[k, j] == ds.pressure.isel(time=-1).values[i]
+    assert np.all(np.diff(ds.probe_time.values) > 0)
+    assert (tmp_path / "riemann_1d_probes.png").exists()
+    with pytest.raises(CaseError, match=r"output.probes\[0\].position\[0\] = 50.0: must lie in the grid"):
+        load_case(EXAMPLES / "riemann_1d.toml", ['output.probes=[{name="far", position=[50.0]}]'])

@@ -17,7 +17,8 @@ from hertzflow import cli
 from hertzflow.simulation import run
 
 CASE = str(EXAMPLES / "riemann_1d.toml")
-SETS = ["grid.cells=[12000]", "time.outputs=40", "output.checkpoint_interval=0.2"]
+SETS = ["grid.cells=[12000]", "time.outputs=40", "output.checkpoint_interval=0.2",
+        'output.probes=[{name="left", position=[-10.0]}, {name="right", position=[4.0]}]']
 
 
 def _count(path):
@@ -62,6 +63,7 @@ def test_sigkill_then_restart_is_bit_for_bit(tmp_path):
         for name in ref.data_vars:
             np.testing.assert_array_equal(got[name].values, ref[name].values, err_msg=name)
         np.testing.assert_array_equal(got.time.values, ref.time.values)
+        assert got.sizes["probe_time"] == ref.attrs["steps"]  # every step, none lost or doubled
         assert got.attrs["status"] == "completed"
         assert got.attrs["l1_error_density"] == ref.attrs["l1_error_density"]
 

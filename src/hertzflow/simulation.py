@@ -23,6 +23,10 @@ from .materials import thermo
 from .pytree import cast_floats
 
 
+#: probe samples buffered on the device per call of the loop
+PROBE_CAPACITY = 2048
+
+
 class NonPhysicalError(RuntimeError):
     """The run left the admissible states; ``.diagnostic`` has the details."""
 
@@ -103,20 +107,25 @@ class Simulation:
         writer = vtk_series = None
         stats = dict(steps=0, wall=0.0, compile=0.0)
 
+        probe_idx, probe_meta = self.probe_cells()
+        probe_names = self.field_names if probe_meta else ()
+        pending = {"t": [], "q": []}  # probe samples since the last snapshot
         if restart:
             if out_dir is None:
                 raise CaseError("--restart needs the output directory of the interrupted run")
             c = self._load_checkpoint(out_dir)
             q = jnp.asarray(c.q, self.dtype)
             t, stats["steps"], done = c.t, c.steps, c.snapshots
-            writer = SnapshotWriter.resume(path, self.grid, names, done)
+            if len(c.probe_times):
+                pending = {"t": [c.probe_times], "q": [c.probe_samples]}
+            writer = SnapshotWriter.resume(path, self.grid, names, done, probe_meta, probe_names, c.probe_count)
             if cfg.output.vtk:
                 from .io.vtk import VTKSeries
 
                 vtk_series = VTKSeries(out_dir, cfg.name, self.grid, resume_count=done)
         else:
             if out_dir is not None:
-                writer = SnapshotWriter(path, self.grid, names, attrs)
+                writer = SnapshotWriter(path, self.grid, names, attrs, probes=probe_meta, probe_fields=probe_names)
                 if cfg.output.vtk:
                     from .io.vtk import VTKSeries
 
@@ -129,7 +138,9 @@ class Simulation:
             if exact:
                 f.update({f"{k}_exact": v for k, v in exact(t).items()})
             if writer:
-                writer.append(t, f)
+                pt, pv = self._probe_fields(pending) if probe_meta else (None, None)
+                writer.append(t, f, pt, pv)
+                pending["t"], pending["q"] = [], []
                 if vtk_series:
                     vtk_series.append(t, f)
             else:
@@ -137,8 +148,10 @@ class Simulation:
 
         def save_checkpoint(t, q):
             if checkpoints:
+                pt = np.concatenate(pending["t"]) if pending["t"] else np.zeros(0)
+                pq = np.concatenate(pending["q"]) if pending["q"] else np.zeros((0, self.eq.nvar, len(probe_meta or ())))
                 ck.save(out_dir, cfg.name, ck.Checkpoint(np.asarray(q), t, stats["steps"], writer.count,
-                                                           self.resolved, __version__))
+                                                           self.resolved, __version__, writer.probe_count, pt, pq))
                 stats["last_checkpoint"] = _time.perf_counter()
 
         if not restart:
@@ -159,9 +172,18 @@ class Simulation:
                 while t < t_out:
                     q_start, t_start = q, t  # kept for the replay (advance does not donate q)
                     w0 = _time.perf_counter()
-                    q, t_dev, n, status = advance(self.scheme, self.eq, self.faces, q, t, t_out, chunk, dx, dt_min)
+                    if probe_meta:
+                        chunk = min(chunk, PROBE_CAPACITY)
+                        q, t_dev, n, status, pt, pq = advance(self.scheme, self.eq, self.faces, q, t, t_out, chunk, dx,
+                                                              dt_min, probe_idx, PROBE_CAPACITY)
+                    else:
+                        q, t_dev, n, status = advance(self.scheme, self.eq, self.faces, q, t, t_out, chunk, dx, dt_min)
                     status = int(status)
                     n = int(n)
+                    if probe_meta:
+                        good = n if status in (0, 1) else n - 1  # not the sample of a failed step
+                        pending["t"].append(np.asarray(pt[:good]))
+                        pending["q"].append(np.asarray(pq[:good]))
                     t = float(t_dev)
                     wall = _time.perf_counter() - w0
                     if first:
@@ -209,6 +231,28 @@ class Simulation:
 
             F.case_figures(ds, out_dir)
         return ds
+
+    def probe_cells(self):
+        """Flat indices and ``(name, cell centre)`` of the probes of the case."""
+        probes = self.cfg.output.probes
+        if not probes:
+            return None, None
+        idx, meta = [], []
+        for p in probes:
+            ijk = [int(np.clip(np.searchsorted(self.grid.edges(a), x, side="right") - 1, 0, self.grid.cells[a] - 1))
+                   for a, x in enumerate(p.position)]
+            idx.append(int(np.ravel_multi_index(ijk, self.grid.cells)))
+            meta.append((p.name, [float(self.grid.centers(a)[i]) for a, i in enumerate(ijk)]))
+        return jnp.asarray(idx, jnp.int32), meta
+
+    def _probe_fields(self, pending):
+        if not pending["t"]:
+            return np.zeros(0), {n: np.zeros((0, 0)) for n in self.field_names}
+        times = np.concatenate(pending["t"])
+        samples = np.concatenate(pending["q"])  # (K, nvar, P)
+        k, nv, p = samples.shape
+        f = self.fields(jnp.asarray(np.transpose(samples, (1, 0, 2)).reshape(nv, k * p), self.dtype))
+        return times, {n: f[n].reshape(k, p) for n in self.field_names}
 
     def _load_checkpoint(self, out_dir):
         from .io import checkpoint as ck

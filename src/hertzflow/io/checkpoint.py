@@ -4,7 +4,8 @@
 bit for bit where the uninterrupted run would: the state ``q`` at time ``t``
 (a restart continues towards the same next output time, and every step
 depends only on ``q``, ``t`` and that target), the number of snapshots
-already in ``DIR/<name>.nc`` and the resolved case it belongs to.
+(and probe samples) already in ``DIR/<name>.nc``, the probe samples recorded
+since the last snapshot, and the resolved case it belongs to.
 """
 from __future__ import annotations
 
@@ -26,6 +27,9 @@ class Checkpoint:
     snapshots: int
     case: dict
     version: str
+    probe_count: int = 0  # probe samples already in the result file
+    probe_times: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    probe_samples: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 0, 0)))
 
 
 def path_for(directory, name) -> Path:
@@ -43,6 +47,9 @@ def save(directory, name, ck: Checkpoint) -> Path:
         snapshots=np.int64(ck.snapshots),
         case=np.frombuffer(json.dumps(ck.case, sort_keys=True).encode(), dtype=np.uint8),
         version=np.frombuffer(ck.version.encode(), dtype=np.uint8),
+        probe_count=np.int64(ck.probe_count),
+        probe_times=np.asarray(ck.probe_times),
+        probe_samples=np.asarray(ck.probe_samples),
     )
     with replacing(path) as tmp:
         tmp.write_bytes(buf.getvalue())
@@ -59,6 +66,9 @@ def load(directory, name) -> Checkpoint:
             snapshots=int(z["snapshots"]),
             case=json.loads(bytes(z["case"]).decode()),
             version=bytes(z["version"]).decode(),
+            probe_count=int(z["probe_count"]),
+            probe_times=z["probe_times"],
+            probe_samples=z["probe_samples"],
         )
 
 

@@ -87,6 +87,11 @@ class NumericsConfig(_Strict):
     limiter: Literal["minmod", "vanleer", "mc"] = "minmod"
     flux: Literal["rusanov", "hll"] = "rusanov"
     precision: Literal["float64", "float32"] = "float64"
+    positivity: bool = Field(
+        False,
+        description="keep density (and thermal energy) positive near vacuum: Zhang-Shu scaling of the "
+        "MUSCL-Hancock face values and a first-order fallback in cells whose update is not admissible",
+    )
 
 
 class PhysicsConfig(_Strict):
@@ -206,8 +211,16 @@ InitialConfig = Annotated[
 ]
 
 
+class ProbeConfig(_Strict):
+    """A sensor: the cell containing ``position`` is recorded after every time step."""
+
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+$")]
+    position: Annotated[list[float], Field(min_length=1, max_length=3)] = Field(description="point [m], one value per axis")
+
+
 class OutputConfig(_Strict):
     figures: bool = True
+    probes: list[ProbeConfig] = Field(default_factory=list, description="sensors recorded at every step")
     exact: bool = Field(True, description="compare with the exact solution when the case has one")
     vtk: bool = Field(False, description="also write a ParaView time series: DIR/<name>.pvd + DIR/<name>_vtk/*.vti")
     checkpoints: bool = Field(True, description="write DIR/<name>.checkpoint.npz (for --restart)")
@@ -274,6 +287,18 @@ class CaseConfig(_Strict):
             v = s.velocity
             if isinstance(v, list) and len(v) != d:
                 raise ValueError(f"{where}.velocity = {v}: needs {d} component(s)")
+        names = [p.name for p in self.output.probes]
+        if len(set(names)) != len(names):
+            raise ValueError(f"output.probes: names must be unique, got {names}")
+        for i, pr in enumerate(self.output.probes):
+            if len(pr.position) != d:
+                raise ValueError(f"output.probes[{i}].position = {pr.position}: needs {d} component(s)")
+            for a, x in enumerate(pr.position):
+                if not self.grid.lower[a] <= x <= self.grid.upper[a]:
+                    raise ValueError(
+                        f"output.probes[{i}].position[{a}] = {x}: must lie in the grid, "
+                        f"[{self.grid.lower[a]}, {self.grid.upper[a]}]"
+                    )
         axes_used = "xyz"[:d]
         for a in "xyz":
             for side in ("lower", "upper"):

@@ -61,6 +61,28 @@ def xt_map(ds, path, name="density"):
     return Path(path)
 
 
+def probes(ds, path):
+    """Time series of pressure and velocity at the probes (sensors)."""
+    fig, axes = plt.subplots(2, 1, figsize=(7.5, 5.5), sharex=True)
+    t = ds.probe_time.values * 1e3
+    vel = "probe_velocity" if "probe_velocity" in ds else "probe_velocity_x"
+    for j, name in enumerate(ds.probe.values):
+        where = ", ".join(f"{a} = {float(ds[f'probe_{a}'][j]):.3g} m" for a in "xyz" if f"probe_{a}" in ds)
+        axes[0].plot(t, ds.probe_pressure.values[:, j], label=f"{name} ({where})")
+        axes[1].plot(t, ds[vel].values[:, j])
+    axes[0].set_ylabel(_LABELS["pressure"])
+    axes[1].set_ylabel(_LABELS["velocity"])
+    axes[1].set_xlabel("t [ms]")
+    axes[0].legend(fontsize=8)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"{ds.attrs.get('case_name', '')}: probes (every time step)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return Path(path)
+
+
 def case_figures(ds, directory) -> list[Path]:
     """All figures of a result, written as ``<name>*.png`` in ``directory``."""
     directory = Path(directory)
@@ -71,4 +93,6 @@ def case_figures(ds, directory) -> list[Path]:
         out.append(profiles_1d(ds, directory / f"{name}.png"))
         if ds.sizes["time"] > 2:
             out.append(xt_map(ds, directory / f"{name}_xt.png"))
+    if "probe_time" in ds.dims and ds.sizes["probe_time"] > 1:
+        out.append(probes(ds, directory / f"{name}_probes.png"))
     return out

@@ -39,14 +39,18 @@ AXES = "xyz"
 class SnapshotWriter:
     """Append snapshots of named fields on a Cartesian grid to one NetCDF-4 file."""
 
-    def __init__(self, path, grid, names, attrs=None, resume_count=None):
+    def __init__(self, path, grid, names, attrs=None, resume_count=None, probes=None, probe_fields=(),
+                 probe_count=0):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.names = list(names)
         self.dims = tuple(AXES[: grid.dim])
+        self.probe_fields = list(probe_fields) if probes else []
         if resume_count is not None:
-            self.count = self._truncate(resume_count)
+            self.count = self._truncate(resume_count, probe_count)
+            self.probe_count = probe_count
             return
+        self.probe_count = 0
         with replacing(self.path) as tmp, h5netcdf.File(tmp, "w") as f:
             f.dimensions["time"] = None
             for a, name in enumerate(self.dims):
@@ -61,47 +65,74 @@ class SnapshotWriter:
                 v.attrs.update(units=units, long_name=long_name)
                 if std:
                     v.attrs["standard_name"] = std
+            if probes:
+                f.dimensions["probe"] = len(probes)
+                f.dimensions["probe_time"] = None
+                import h5py
+
+                pn = f.create_variable("probe", ("probe",), h5py.string_dtype())
+                pn[:] = np.array([p[0] for p in probes], dtype=object)
+                pn.attrs["long_name"] = "probe name"
+                for a, ax in enumerate(self.dims):
+                    v = f.create_variable(f"probe_{ax}", ("probe",), "f8", data=np.array([p[1][a] for p in probes]))
+                    v.attrs.update(units="m", long_name=f"probe cell centre, {ax}")
+                v = f.create_variable("probe_time", ("probe_time",), "f8")
+                v.attrs.update(units="s", long_name="time of the probe samples (every step)")
+                for n in self.probe_fields:
+                    units, long_name, _ = FIELDS.get(n, ("1", n, None))
+                    v = f.create_variable(f"probe_{n}", ("probe_time", "probe"), "f8", chunks=(1024, len(probes)))
+                    v.attrs.update(units=units, long_name=f"{long_name} at the probes")
             f.attrs.update({"Conventions": "CF-1.10", **(attrs or {})})
         self.count = 0
 
     @classmethod
-    def resume(cls, path, grid, names, count):
+    def resume(cls, path, grid, names, count, probes=None, probe_fields=(), probe_count=0):
         """Reopen a result for appending, keeping its first ``count`` snapshots."""
-        return cls(path, grid, names, resume_count=count)
+        return cls(path, grid, names, resume_count=count, probes=probes, probe_fields=probe_fields,
+                   probe_count=probe_count)
 
-    def _truncate(self, count):
+    def _truncate(self, count, probe_count=0):
+        keep = {"time": count, "probe_time": probe_count}
         with h5netcdf.File(self.path, "r") as f:
-            have = f.dimensions["time"].size
-        if have < count:
-            raise ValueError(f"{self.path}: holds {have} snapshots, the checkpoint expects {count}")
-        if have > count:  # snapshots written after the checkpoint: drop them (they are recomputed)
+            have = {d: f.dimensions[d].size for d in keep if d in f.dimensions}
+        if have["time"] < count or have.get("probe_time", 0) < (probe_count if "probe_time" in have else 0):
+            raise ValueError(f"{self.path}: holds {have}, the checkpoint expects {keep}")
+        if any(have[d] > keep[d] for d in have):  # written after the checkpoint: dropped, recomputed
             with replacing(self.path) as tmp:
                 with h5netcdf.File(self.path, "r") as src, h5netcdf.File(tmp, "w") as dst:
-                    dst.dimensions["time"] = None
-                    for d in self.dims:
-                        dst.dimensions[d] = src.dimensions[d].size
+                    for d, dim in src.dimensions.items():
+                        dst.dimensions[d] = None if d in keep else dim.size
+                    for d in have:
+                        if keep[d]:
+                            dst.resize_dimension(d, keep[d])
                     for name, var in src.variables.items():
-                        data = var[...]
-                        if var.dimensions and var.dimensions[0] == "time":
-                            data = data[:count]
-                            if data.shape[0] == 0:
-                                data = None
                         v = dst.create_variable(name, var.dimensions, var.dtype, chunks=var.chunks)
-                        if data is not None:
-                            if var.dimensions[0] == "time":
-                                dst.resize_dimension("time", count)
-                            v[...] = data
+                        lead = var.dimensions[0] if var.dimensions else None
+                        n = keep.get(lead)
+                        if n is None:
+                            v[...] = var[...]
+                        elif n:
+                            v[...] = var[:n]
                         v.attrs.update(dict(var.attrs))
                     dst.attrs.update(dict(src.attrs))
         return count
 
-    def append(self, t, fields: dict):
+    def append(self, t, fields: dict, probe_times=None, probe_values=None):
+        """One snapshot, and the probe samples recorded since the last one, in one atomic update."""
         with replacing(self.path, copy_existing=True) as tmp, h5netcdf.File(tmp, "a") as f:
             i = f.dimensions["time"].size
             f.resize_dimension("time", i + 1)
             f.variables["time"][i] = t
             for n in self.names:
                 f.variables[n][i, ...] = np.asarray(fields[n], dtype=np.float64)
+            if self.probe_fields and probe_times is not None and len(probe_times):
+                j = f.dimensions["probe_time"].size
+                k = len(probe_times)
+                f.resize_dimension("probe_time", j + k)
+                f.variables["probe_time"][j:j + k] = probe_times
+                for n in self.probe_fields:
+                    f.variables[f"probe_{n}"][j:j + k, :] = probe_values[n]
+                self.probe_count = j + k
         self.count += 1
 
     def set_attrs(self, **attrs):

@@ -24,19 +24,27 @@ def _check(eq, q):
     return ok
 
 
-@functools.partial(jax.jit, static_argnames=("scheme",))
-def advance(scheme, eq, faces, q, t, t_stop, max_steps, dx, dt_min):
-    """Advance from ``t`` towards ``t_stop``; returns ``(q, t, steps, status)``."""
+@functools.partial(jax.jit, static_argnames=("scheme", "capacity"))
+def advance(scheme, eq, faces, q, t, t_stop, max_steps, dx, dt_min, probes=None, capacity=0):
+    """Advance from ``t`` towards ``t_stop``; returns ``(q, t, steps, status)``.
+
+    With ``probes`` (flat cell indices), also records the conserved state of
+    those cells after every step: returns ``(q, t, steps, status, times,
+    samples)`` with ``samples[k] = q[:, probes]`` after step ``k`` (buffers of
+    ``capacity`` rows, ``max_steps <= capacity``).  Recording reads a few
+    cells and does not change the steps.
+    """
     t = jnp.asarray(t, jnp.float64)
     t_stop = jnp.asarray(t_stop, jnp.float64)
     dtype = q.dtype
+    record = probes is not None
 
     def cond(c):
-        q, t, n, status = c
+        status, n = c[3], c[2]
         return (status == RUNNING) & (n < max_steps)
 
     def body(c):
-        q, t, n, status = c
+        q, t, n, status = c[:4]
         dt_cfl, rate = stable_dt(scheme, eq, q, dx)
         dt_cfl = jnp.where(rate > 0, dt_cfl, jnp.inf).astype(jnp.float64)
         remaining = t_stop - t
@@ -48,7 +56,14 @@ def advance(scheme, eq, faces, q, t, t_stop, max_steps, dx, dt_min):
         status = jnp.where(
             ~ok, NONPHYSICAL, jnp.where((~last) & (dt < dt_min), DT_COLLAPSE, jnp.where(last, DONE, RUNNING))
         )
-        return q_new, t_new, n + 1, status.astype(jnp.int32)
+        out = (q_new, t_new, n + 1, status.astype(jnp.int32))
+        if record:
+            times, samples = c[4], c[5]
+            cells = q_new.reshape(q_new.shape[0], -1)[:, probes]
+            out = out + (times.at[n].set(t_new), samples.at[n].set(cells))
+        return out
 
     init = (q, t, jnp.asarray(0, jnp.int32), jnp.where(t >= t_stop, DONE, RUNNING).astype(jnp.int32))
+    if record:
+        init = init + (jnp.zeros((capacity,), jnp.float64), jnp.zeros((capacity, q.shape[0], probes.shape[0]), dtype))
     return jax.lax.while_loop(cond, body, init)
