@@ -182,3 +182,29 @@ def test_2d_grid_reproduces_the_1d_solution(axis):
     err2 = np.mean(np.abs(along[:, 0] - exact))
     assert err2 < 1.3 * err1
     assert np.mean(np.abs(along[:, 0] - rho1)) < 0.3 * err1
+
+
+@pytest.mark.parametrize("energy", ["barotropic", "full"])
+def test_2d_conservation_periodic_and_walls(energy):
+    """2D: a diagonal Riemann problem with oblique velocity; mass (walls and periodic),
+    momentum (periodic) and energy (full) to round-off."""
+    c = case_dict("riemann_1d")
+    c["material"]["energy"] = energy
+    if energy == "full":
+        c["material"]["gruneisen"] = 0.6
+    c["grid"] = {"lower": [-5.0, -5.0], "upper": [5.0, 5.0], "cells": [24, 24]}
+    c["time"].update(end=0.004, outputs=2)
+    c["initial"]["left"]["velocity"] = [4.0, -3.0]
+    for bc in ("periodic", "wall"):
+        c["boundary"] = {f: bc for f in ("x_lower", "x_upper", "y_lower", "y_upper")}
+        ds = run(c)
+        mass = ds.density.sum(("x", "y")).values
+        np.testing.assert_allclose(mass, mass[0], rtol=1e-13)
+        if bc == "periodic":
+            for a in "xy":
+                mom = (ds.density * ds[f"velocity_{a}"]).sum(("x", "y")).values
+                scale = float((ds.density * np.abs(ds[f"velocity_{a}"])).sum(("x", "y"))[0])
+                np.testing.assert_allclose(mom, mom[0], atol=1e-12 * scale)
+        if energy == "full":
+            E = (ds.density * (ds.internal_energy + 0.5 * (ds.velocity_x**2 + ds.velocity_y**2))).sum(("x", "y")).values
+            np.testing.assert_allclose(E, E[0], rtol=1e-12)

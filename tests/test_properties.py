@@ -77,3 +77,80 @@ def test_out_of_range_values_are_named_in_one_line(item):
         assert key in msg and "\n" not in msg
     else:
         raise AssertionError(f"{key} = {value} was accepted")
+
+
+# -- malformed case files and command lines, through the command line ---------------------
+import copy  # noqa: E402
+import tomllib  # noqa: E402
+
+import tomli_w  # noqa: E402
+from hypothesis import HealthCheck  # noqa: E402
+
+from hertzflow import cli  # noqa: E402
+
+BASE = tomllib.loads((EXAMPLES / "riemann_1d.toml").read_text())
+
+
+def _paths(d, prefix=()):
+    for k, v in d.items():
+        yield prefix + (k,)
+        if isinstance(v, dict):
+            yield from _paths(v, prefix + (k,))
+
+
+PATHS = [p for p in _paths(BASE) if p[0] not in ("description",)]
+BAD_VALUES = st.one_of(st.text(min_size=1, max_size=8).filter(lambda s: not s.strip().lstrip("-").replace(".", "").isdigit()),
+                       st.lists(st.text(max_size=3), min_size=2, max_size=3), st.just({"nested": 1}))
+
+
+def _mutate(data, kind, path, value):
+    d = copy.deepcopy(data)
+    node = d
+    for k in path[:-1]:
+        node = node[k]
+    if kind == "drop":
+        if path in (("description",),) or path[0] in ("numerics", "boundary") or path[-1] in ("position", "velocity", "outputs", "cfl", "energy"):
+            return None  # optional keys: dropping them is valid
+        del node[path[-1]]
+    elif kind == "unknown":
+        node = node if isinstance(node.get(path[-1]), dict) is False else node[path[-1]]
+        node["no_such_key"] = 1
+    else:
+        if isinstance(node[path[-1]], dict) or path[-1] in ("name", "description"):
+            return None
+        node[path[-1]] = value
+    return d
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(kind=st.sampled_from(["drop", "unknown", "retype"]), path=st.sampled_from(PATHS), value=BAD_VALUES)
+def test_malformed_case_files_exit_2_with_one_line(tmp_path_factory, capsys, kind, path, value):
+    data = _mutate(BASE, kind, path, value)
+    if data is None:
+        return
+    d = tmp_path_factory.mktemp("case")
+    f = d / "case.toml"
+    f.write_text(tomli_w.dumps(data))
+    out = d / "out"
+    code = cli.main(["run", str(f), "-o", str(out), "-q"])
+    err = capsys.readouterr().err
+    assert code == 2, (kind, path, value, err)
+    assert err.count("\n") == 1 and err.startswith("hertzflow: error: ") and "Traceback" not in err
+    assert not out.exists(), "nothing may be computed or written"
+
+
+ARGS = st.lists(st.sampled_from(["run", "cases", "plot", "convergence", "--set", "x", "a.b", "=", "--cells", "-o",
+                                 "--restart", "--bogus", "grid.cells=[", "time.cfl=abc", "--quiet"]), min_size=1, max_size=5)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(argv=ARGS)
+def test_random_command_lines_never_trace_back(capsys, argv):
+    try:
+        code = cli.main(argv)
+    except SystemExit as e:  # argparse: --help or an error
+        code = e.code
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    if code not in (0, None):
+        assert code == 2 and err.count("\n") == 1, (argv, err)

@@ -11,9 +11,16 @@ import sys
 from pathlib import Path
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (the usage is one ``--help`` away)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
 def _parser():
-    p = argparse.ArgumentParser(prog="hertzflow", description="Continuum granular-media simulations on JAX")
-    sub = p.add_subparsers(dest="command", required=True)
+    p = _Parser(prog="hertzflow", description="Continuum granular-media simulations on JAX")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     r = sub.add_parser("run", help="run a case file (or a shipped example by name)")
     r.add_argument("case")
