@@ -131,3 +131,11 @@ def test_probes_record_every_step(tmp_path):
     assert (tmp_path / "riemann_1d_probes.png").exists()
     with pytest.raises(CaseError, match=r"output.probes\[0\].position\[0\] = 50.0: must lie in the grid"):
         load_case(EXAMPLES / "riemann_1d.toml", ['output.probes=[{name="far", position=[50.0]}]'])
+
+
+def test_time_step_collapse_stops_with_a_diagnostic(tmp_path):
+    over = ["grid.cells=[200]", "time.dt_min=1e-3"]  # far above the CFL step (~1e-4 s)
+    with pytest.raises(NonPhysicalError, match=r"time step collapsed below time.dt_min at t = "):
+        run(EXAMPLES / "riemann_1d.toml", over, output=tmp_path)
+    ds = xr.open_dataset(tmp_path / "riemann_1d.nc")
+    assert ds.attrs["status"].startswith("stopped: time step collapsed")
