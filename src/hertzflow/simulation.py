@@ -50,6 +50,9 @@ class Simulation:
     @classmethod
     def from_case(cls, case, overrides=None):
         cfg, resolved = load_case(case, overrides)
+        from . import parallel
+
+        parallel.plan(cfg, assemble.build_grid(cfg))  # device errors before any compute
         dtype = jnp.float32 if cfg.numerics.precision == "float32" else jnp.float64
         eq = cast_floats(assemble.build_equations(cfg), dtype)
         faces = cast_floats(assemble.build_faces(cfg), dtype)
@@ -58,7 +61,17 @@ class Simulation:
     # -- state <-> output fields ----------------------------------------------
     def initial_state(self):
         w = assemble.initial_primitive(self.cfg, self.eq, self.grid)
-        return jnp.asarray(self.eq.to_conserved(jnp.asarray(w, self.dtype)), self.dtype)
+        return self.place(self.eq.to_conserved(jnp.asarray(w, self.dtype)))
+
+    def place(self, q):
+        """Put a state on the device(s): sharded along one axis when the case runs on several."""
+        from . import parallel
+
+        n, axis = parallel.plan(self.cfg, self.grid)
+        q = jnp.asarray(q, self.dtype)
+        if n > 1:
+            q = jax.device_put(q, parallel.sharding(n, axis, self.grid.dim))
+        return q
 
     def fields(self, q) -> dict:
         return {k: np.asarray(v) for k, v in _fields(self.eq, q).items()}
@@ -97,6 +110,7 @@ class Simulation:
             "hertzflow_version": __version__,
             "jax_backend": jax.default_backend(),
             "jax_devices": ", ".join(str(d) for d in jax.devices()),
+            "devices_used": int(__import__("hertzflow.parallel", fromlist=["plan"]).plan(cfg, self.grid)[0]),
             "precision": cfg.numerics.precision,
             "source": "hertzflow " + __version__,
         }
@@ -114,7 +128,7 @@ class Simulation:
             if out_dir is None:
                 raise CaseError("--restart needs the output directory of the interrupted run")
             c = self._load_checkpoint(out_dir)
-            q = jnp.asarray(c.q, self.dtype)
+            q = self.place(c.q)
             t, stats["steps"], done = c.t, c.steps, c.snapshots
             if len(c.probe_times):
                 pending = {"t": [c.probe_times], "q": [c.probe_samples]}

@@ -94,6 +94,15 @@ class NumericsConfig(_Strict):
     )
 
 
+class ParallelConfig(_Strict):
+    """Domain decomposition over devices (XLA SPMD: halos are exchanged by the compiler)."""
+
+    devices: Literal["auto"] | Annotated[int, Field(ge=1)] = Field(
+        "auto", description="number of devices; 'auto': all that divide the decomposed axis evenly"
+    )
+    axis: Literal["auto", "x", "y", "z"] = Field("auto", description="grid axis split across devices ('auto': the longest)")
+
+
 class PhysicsConfig(_Strict):
     gravity: list[float] = Field(default_factory=list, description="gravity vector [m/s2] (one per axis)")
 
@@ -237,6 +246,7 @@ class CaseConfig(_Strict):
     time: TimeConfig
     numerics: NumericsConfig = NumericsConfig()
     physics: PhysicsConfig = PhysicsConfig()
+    parallel: ParallelConfig = ParallelConfig()
     boundary: BoundaryConfig = BoundaryConfig()
     initial: InitialConfig
     output: OutputConfig = OutputConfig()

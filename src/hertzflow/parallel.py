@@ -1,0 +1,48 @@
+"""Domain decomposition: the state sharded along one grid axis over a device mesh.
+
+The jitted time loop is written for one array; placing the state with a
+``NamedSharding`` lets XLA's SPMD partitioner split every operation and insert
+the halo exchanges (collective permutes for the shifted slices of the
+stencil) and the all-reduce of the CFL maximum.  The same code runs on one
+CPU, several CPU devices (``XLA_FLAGS=--xla_force_host_platform_device_count=N``),
+GPUs, and several hosts after ``jax.distributed.initialize()``.
+"""
+from __future__ import annotations
+
+import jax
+import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+from .io.config import CaseError
+
+
+def plan(cfg, grid):
+    """``(n_devices, axis)`` for a case: validated, or chosen automatically."""
+    available = jax.devices()
+    par = cfg.parallel
+    if par.axis == "auto":
+        axis = int(np.argmax(grid.cells))
+    else:
+        axis = "xyz".index(par.axis)
+        if axis >= grid.dim:
+            raise CaseError(f"parallel.axis = '{par.axis}': the grid has {grid.dim} axis/axes")
+    n_cells = grid.cells[axis]
+    if par.devices == "auto":
+        n = max(k for k in range(1, len(available) + 1) if n_cells % k == 0 and n_cells // k >= 4)
+    else:
+        n = int(par.devices)
+        if n > len(available):
+            raise CaseError(f"parallel.devices = {n}: only {len(available)} device(s) available ({jax.default_backend()})")
+        if n_cells % n:
+            raise CaseError(
+                f"parallel.devices = {n}: must divide grid.cells[{axis}] = {n_cells} (cells per device must be equal)"
+            )
+    return n, axis
+
+
+def sharding(n, axis, dim):
+    """Sharding of a state ``(nvar, *cells)`` split along grid ``axis`` over ``n`` devices."""
+    mesh = Mesh(np.array(jax.devices()[:n]), ("space",))
+    spec = [None] * (dim + 1)
+    spec[axis + 1] = "space"
+    return NamedSharding(mesh, PartitionSpec(*spec))

@@ -1,0 +1,61 @@
+"""Many devices, one code: runs split over 4 CPU devices equal the single-device runs
+to round-off in 1D, 2D and 3D (XLA SPMD halo exchange)."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from conftest import EXAMPLES
+from hertzflow.io.config import CaseError
+from hertzflow.simulation import Simulation
+
+SCRIPT = r"""
+import json, sys
+import numpy as np
+import hertzflow, jax
+from hertzflow.simulation import run
+case = sys.argv[1]
+grids = {
+    1: ["grid.cells=[400]"],
+    2: ["grid.lower=[-20.0, 0.0]", "grid.upper=[10.0, 3.0]", "grid.cells=[64, 8]",
+        'boundary.y_lower="wall"', 'boundary.y_upper="wall"', "initial.left.velocity=[2.0, 1.0]"],
+    3: ["grid.lower=[-20.0, 0.0, 0.0]", "grid.upper=[10.0, 2.0, 1.0]", "grid.cells=[32, 4, 4]",
+        'boundary.y_lower="wall"', 'boundary.y_upper="wall"', 'boundary.z_lower="periodic"',
+        'boundary.z_upper="periodic"', "initial.left.velocity=[2.0, 1.0, -1.0]"],
+}
+out = {"devices": len(jax.devices())}
+for d, ov in grids.items():
+    ov = ov + ["time.outputs=2", 'material.energy="full"', "material.gruneisen=0.5"] if d == 2 else ov + ["time.outputs=2"]
+    one = run(case, ov + ["parallel.devices=1"])
+    many = run(case, ov + ["parallel.devices=4"])
+    auto = run(case, ov)
+    rel = max(float(np.max(np.abs(one[v].values - many[v].values)) / (np.max(np.abs(one[v].values)) + 1e-300))
+              for v in one.data_vars)
+    out[d] = {"rel": rel, "steps": [one.attrs["steps"], many.attrs["steps"]], "auto_devices": int(auto.attrs["devices_used"]),
+              "auto_equal": bool(all(np.array_equal(auto[v].values, many[v].values) for v in one.data_vars))}
+print(json.dumps(out))
+"""
+
+
+def test_four_cpu_devices_equal_one_to_round_off():
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=4")
+    r = subprocess.run([sys.executable, "-c", SCRIPT, str(EXAMPLES / "riemann_1d.toml")],
+                       capture_output=True, text=True, env=env, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    assert out["devices"] == 4
+    for d in ("1", "2", "3"):
+        # round-off: the partitioned program fuses and vectorises differently (1e-15 per
+        # step, measured up to 5e-13 after ~100 steps of the 2D full-energy case)
+        assert out[d]["rel"] < 1e-11, (d, out[d])
+        assert out[d]["steps"][0] == out[d]["steps"][1]
+        assert out[d]["auto_devices"] == 4 and out[d]["auto_equal"]
+
+
+def test_device_requests_are_validated_before_compute():
+    with pytest.raises(CaseError, match=r"parallel.devices = 64: only 1 device"):
+        Simulation.from_case(EXAMPLES / "riemann_1d.toml", ["parallel.devices=64"])
+    with pytest.raises(CaseError, match=r"parallel.axis = 'y': the grid has 1 axis"):
+        Simulation.from_case(EXAMPLES / "riemann_1d.toml", ['parallel.axis="y"'])
