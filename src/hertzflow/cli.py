@@ -32,6 +32,7 @@ def _parser():
                    help="continue the run whose output (and checkpoint) is in DIR; writes there")
 
     sub.add_parser("cases", help="list the shipped example cases")
+    sub.add_parser("bench", help="throughput benchmarks (options: hertzflow bench --help)", add_help=False)
 
     c = sub.add_parser("convergence", help="grid-convergence study against the exact solution")
     c.add_argument("case")
@@ -46,6 +47,11 @@ def _parser():
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["bench"]:  # its own options: hertzflow.bench
+        from .bench import main as bench_main
+
+        return bench_main(argv[1:])
     args = _parser().parse_args(argv)
     from .io.config import CaseError
 

@@ -1,0 +1,154 @@
+"""Throughput benchmarks: ``hertzflow bench`` (or ``python -m hertzflow.bench``).
+
+Cell-updates per second of the jitted time loop (its CFL reduction and
+admissibility check included, as in a real run), after a warm-up call that
+compiles it; the compile time is reported separately.  For the 1D barotropic
+Hertz scheme the hand-written Numba peer (``numba_peer.py``, optional
+dependency ``numba``) runs on the same grid and steps in the same run, and
+the ratio is printed.  Results: a table on stdout and JSON lines appended to
+``--out`` (default ``benchmarks/results/results.jsonl``), with the machine and
+the JAX devices.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+CASES = {
+    # name: (base case, overrides for a given size n)
+    "hertz-1d": ("riemann_1d", lambda n: [f"grid.cells=[{n}]", "initial.right.volume_fraction=0.605"]),
+    "hertz-full-1d": ("riemann_1d", lambda n: [f"grid.cells=[{n}]", "initial.right.volume_fraction=0.605",
+                                               'material.energy="full"', "material.gruneisen=0.5"]),
+    "euler-2d": ("sod", lambda n: ["grid.lower=[0.0, 0.0]", "grid.upper=[1.0, 1.0]", f"grid.cells=[{n}, {n}]",
+                                   'numerics.limiter="minmod"', 'numerics.flux="rusanov"']),
+    "hertz-2d": ("riemann_1d", lambda n: ["grid.lower=[-20.0, 0.0]", "grid.upper=[10.0, 10.0]", f"grid.cells=[{n}, {n}]",
+                                          "initial.right.volume_fraction=0.605"]),
+    "hertz-3d": ("riemann_1d", lambda n: ["grid.lower=[-20.0, 0.0, 0.0]", "grid.upper=[10.0, 10.0, 10.0]",
+                                          f"grid.cells=[{n}, {n}, {n}]", "initial.right.volume_fraction=0.605"]),
+}
+DEFAULT_SIZES = {"hertz-1d": [10_000, 100_000, 1_000_000], "hertz-full-1d": [1_000_000], "euler-2d": [128, 512],
+                 "hertz-2d": [512], "hertz-3d": [64]}
+
+
+def machine():
+    import jax
+
+    cpu = platform.processor() or ""
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"host": platform.node(), "cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "jax": jax.__version__, "jax_backend": jax.default_backend(),
+            "jax_devices": ", ".join(str(d) for d in jax.devices())}
+
+
+def _examples():
+    from ..cases import EXAMPLES
+
+    return EXAMPLES
+
+
+def bench_hertzflow(case, n, steps, precision="float64", devices=1, repeats=3):
+    """``(cell-updates per second, compile seconds, simulation)`` for one configuration."""
+    import jax.numpy as jnp
+
+    from ..numerics.loop import advance
+    from ..simulation import Simulation
+
+    base, over = CASES[case]
+    sim = Simulation.from_case(_examples() / f"{base}.toml",
+                               over(n) + [f'numerics.precision="{precision}"', f"parallel.devices={devices}"])
+    dx = tuple(jnp.asarray(v, sim.dtype) for v in sim.grid.dx)
+    q0 = sim.initial_state()
+    t0 = time.perf_counter()
+    out = advance(sim.scheme, sim.eq, sim.faces, q0, 0.0, 1e3, 2, dx, 0.0)
+    out[0].block_until_ready()
+    compile_s = time.perf_counter() - t0
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = advance(sim.scheme, sim.eq, sim.faces, q0, 0.0, 1e3, steps, dx, 0.0)
+        out[0].block_until_ready()
+        best = min(best, time.perf_counter() - t0)
+    if int(out[2]) != steps:
+        raise RuntimeError(f"{case} at {n}: ran {int(out[2])} of {steps} steps (status {int(out[3])})")
+    return sim.grid.size * steps / best, compile_s, sim
+
+
+def bench_numba(sim, steps, repeats=3):
+    from . import numba_peer
+
+    m = sim.eq.material
+    q = np.asarray(sim.initial_state())
+    args = (q[0], q[1], float(m.k), float(m.critical_density), sim.grid.dx[0], sim.scheme.cfl)
+    t0 = time.perf_counter()
+    numba_peer.run(*args, 2)
+    compile_s = time.perf_counter() - t0
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        numba_peer.run(*args, steps)
+        best = min(best, time.perf_counter() - t0)
+    return sim.grid.size * steps / best, compile_s
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="hertzflow bench", description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", nargs="+", default=list(DEFAULT_SIZES), choices=list(CASES))
+    ap.add_argument("--sizes", type=int, nargs="+", default=None, help="cells per axis (default: per case)")
+    ap.add_argument("--steps", type=int, default=30)
+    ap.add_argument("--precision", nargs="+", default=["float64", "float32"], choices=["float64", "float32"])
+    ap.add_argument("--devices", type=int, default=1, help="devices to split the grid over")
+    ap.add_argument("--no-peer", action="store_true", help="skip the Numba peer")
+    ap.add_argument("--out", default="benchmarks/results/results.jsonl")
+    args = ap.parse_args(argv)
+
+    from .. import __version__
+
+    info = machine()
+    stamp = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    print(f"# {stamp}  {info['cpu']} ({info['cores']} cores), JAX {info['jax']}: {info['jax_devices']}")
+    print(f"{'code':22s} {'case':14s} {'cells':>11s} {'precision':>9s} {'devices':>7s} {'Mcups':>8s} {'compile s':>9s}")
+    rows = []
+    for case in args.cases:
+        for n in args.sizes or DEFAULT_SIZES[case]:
+            for prec in args.precision:
+                cups, comp, sim = bench_hertzflow(case, n, args.steps, prec, args.devices)
+                rows.append(dict(code="hertzflow", case=case, cells=sim.grid.size, shape=list(sim.grid.cells),
+                                 precision=prec, devices=args.devices, cell_updates_per_second=cups,
+                                 compile_seconds=comp))
+                print(f"{'hertzflow (JAX)':22s} {case:14s} {sim.grid.size:11d} {prec:>9s} {args.devices:7d} "
+                      f"{cups / 1e6:8.1f} {comp:9.2f}")
+                if case == "hertz-1d" and prec == "float64" and not args.no_peer:
+                    try:
+                        cups_nb, comp_nb = bench_numba(sim, args.steps)
+                    except ImportError:
+                        print("  (Numba peer skipped: pip install numba)")
+                        continue
+                    rows.append(dict(code="numba-peer", case=case, cells=sim.grid.size, shape=list(sim.grid.cells),
+                                     precision="float64", devices=os.cpu_count(), cell_updates_per_second=cups_nb,
+                                     compile_seconds=comp_nb))
+                    print(f"{'Numba peer (by hand)':22s} {case:14s} {sim.grid.size:11d} {'float64':>9s} "
+                          f"{'threads':>7s} {cups_nb / 1e6:8.1f} {comp_nb:9.2f}   peer/hertzflow = {cups_nb / cups:.2f}")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with out.open("a") as f:
+        for r in rows:
+            f.write(json.dumps({"time": stamp, "version": __version__, "steps": args.steps, **info, **r}) + "\n")
+    print(f"appended {len(rows)} rows to {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

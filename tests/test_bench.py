@@ -1,0 +1,19 @@
+"""The benchmark command runs and records what it measured (no timing is asserted here:
+speed lives in benchmarks/, never in unit tests)."""
+import json
+
+from hertzflow import cli
+
+
+def test_bench_writes_json_lines(tmp_path, capsys):
+    out = tmp_path / "r.jsonl"
+    code = cli.main(["bench", "--cases", "hertz-1d", "euler-2d", "--sizes", "32", "--steps", "2",
+                     "--precision", "float64", "--no-peer", "--out", str(out)])
+    assert code == 0
+    rows = [json.loads(line) for line in out.read_text().splitlines()]
+    assert [r["case"] for r in rows] == ["hertz-1d", "euler-2d"]
+    assert rows[1]["shape"] == [32, 32] and rows[1]["cells"] == 1024
+    for r in rows:
+        assert r["cell_updates_per_second"] > 0 and r["compile_seconds"] > 0
+        assert r["jax_backend"] == "cpu" and r["cpu"] and r["version"]
+    assert "Mcups" in capsys.readouterr().out
