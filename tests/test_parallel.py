@@ -59,3 +59,35 @@ def test_device_requests_are_validated_before_compute():
         Simulation.from_case(EXAMPLES / "riemann_1d.toml", ["parallel.devices=64"])
     with pytest.raises(CaseError, match=r"parallel.axis = 'y': the grid has 1 axis"):
         Simulation.from_case(EXAMPLES / "riemann_1d.toml", ['parallel.axis="y"'])
+
+
+def test_two_processes_on_localhost_equal_one(tmp_path):
+    """Multi-host through jax.distributed: two processes (one CPU device each, gloo
+    collectives) split the grid; process 0 writes the result, equal to a 1-device run."""
+    import socket
+
+    import numpy as np
+    import xarray as xr
+
+    from hertzflow.simulation import run
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    sets = ["--set", "grid.cells=[400]", "--set", "time.outputs=4"]
+    procs = [
+        subprocess.Popen([sys.executable, "-m", "hertzflow.cli", "run", str(EXAMPLES / "riemann_1d.toml"), *sets,
+                          "--set", "parallel.devices=2", "-o", str(tmp_path / "mh"), "-q", "--no-figures",
+                          "--coordinator", f"127.0.0.1:{port}", "--num-processes", "2", "--process-id", str(i)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        for i in range(2)
+    ]
+    outs = [p.communicate(timeout=300) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], [o[1][-1500:] for o in outs]
+    assert "wrote" in outs[0][0] and "wrote" not in outs[1][0]  # only process 0 writes
+    ref = run(EXAMPLES / "riemann_1d.toml", ["grid.cells=[400]", "time.outputs=4"])
+    with xr.open_dataset(tmp_path / "mh" / "riemann_1d.nc") as got:
+        assert got.attrs["devices_used"] == 2
+        for v in ("density", "velocity", "pressure"):
+            scale = np.max(np.abs(ref[v].values))
+            assert np.max(np.abs(got[v].values - ref[v].values)) <= 1e-11 * scale, v

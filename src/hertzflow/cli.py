@@ -28,6 +28,10 @@ def _parser():
     r.add_argument("--output", "-o", default="results", help="output directory (default: results)")
     r.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     r.add_argument("--no-figures", action="store_true")
+    r.add_argument("--coordinator", metavar="HOST:PORT", default=None,
+                   help="multi-host run (jax.distributed): address of process 0")
+    r.add_argument("--num-processes", type=int, default=1)
+    r.add_argument("--process-id", type=int, default=0)
     r.add_argument("--restart", metavar="DIR", default=None,
                    help="continue the run whose output (and checkpoint) is in DIR; writes there")
 
@@ -96,6 +100,10 @@ def _dispatch(args) -> int:
         from .studies import STUDIES, study_kind
 
         case = cases.resolve(args.case)
+        if args.coordinator:
+            from .parallel import initialize
+
+            initialize(args.coordinator, args.num_processes, args.process_id)
         kind = study_kind(case)
         if kind is not None:
             return STUDIES[kind](case, args.overrides, Path(args.output), progress=not args.quiet)
@@ -107,6 +115,10 @@ def _dispatch(args) -> int:
         except NonPhysicalError as err:
             print(f"hertzflow: run stopped: {err}", file=sys.stderr)
             return 3
+        from .parallel import is_writer
+
+        if not is_writer():
+            return 0
         print(f"wrote {out / (sim.cfg.name + '.nc')}")
         errs = {k: v for k, v in ds.attrs.items() if k.startswith("l1_error_")}
         if errs:

@@ -5,7 +5,9 @@ The jitted time loop is written for one array; placing the state with a
 the halo exchanges (collective permutes for the shifted slices of the
 stencil) and the all-reduce of the CFL maximum.  The same code runs on one
 CPU, several CPU devices (``XLA_FLAGS=--xla_force_host_platform_device_count=N``),
-GPUs, and several hosts after ``jax.distributed.initialize()``.
+GPUs, and several hosts after ``jax.distributed.initialize()``
+(``hertzflow run ... --coordinator HOST:PORT --num-processes N --process-id I``,
+one process per host; every process computes, process 0 writes the files).
 """
 from __future__ import annotations
 
@@ -46,3 +48,35 @@ def sharding(n, axis, dim):
     spec = [None] * (dim + 1)
     spec[axis + 1] = "space"
     return NamedSharding(mesh, PartitionSpec(*spec))
+
+
+def place(q_host, n, axis, dim):
+    """A global array from the same host data on every process, split over ``n`` devices."""
+    sh = sharding(n, axis, dim)
+    q_host = np.asarray(q_host)
+    return jax.make_array_from_callback(q_host.shape, sh, lambda idx: q_host[idx])
+
+
+def to_host(x) -> np.ndarray:
+    """The full value of a (possibly multi-process) array on this host."""
+    if getattr(x, "is_fully_addressable", True):
+        return np.asarray(x)
+    if x.sharding.is_fully_replicated:
+        return np.asarray(x.addressable_data(0))
+    from jax.experimental import multihost_utils
+
+    return np.asarray(multihost_utils.process_allgather(x, tiled=True))
+
+
+def is_writer() -> bool:
+    """Only process 0 writes files in a multi-host run."""
+    return jax.process_index() == 0
+
+
+def initialize(coordinator, num_processes, process_id):
+    """Join a multi-host run (``jax.distributed``); CPU hosts talk through gloo."""
+    try:
+        jax.config.update("jax_cpu_collectives_implementation", "gloo")
+    except Exception:  # pragma: no cover - backends without the option
+        pass
+    jax.distributed.initialize(coordinator_address=coordinator, num_processes=num_processes, process_id=process_id)

@@ -20,11 +20,14 @@ from . import assemble
 from .io.config import CaseConfig, CaseError, load_case
 from .numerics.loop import DONE, DT_COLLAPSE, NONPHYSICAL, advance
 from .materials import thermo
+from .parallel import is_writer, to_host
 from .pytree import cast_floats
 
 
 #: probe samples buffered on the device per call of the loop
 PROBE_CAPACITY = 2048
+#: steps per call of the loop in multi-host runs (checkpoints there: at snapshots only)
+MULTIHOST_CHUNK = 256
 
 
 class NonPhysicalError(RuntimeError):
@@ -68,13 +71,12 @@ class Simulation:
         from . import parallel
 
         n, axis = parallel.plan(self.cfg, self.grid)
-        q = jnp.asarray(q, self.dtype)
         if n > 1:
-            q = jax.device_put(q, parallel.sharding(n, axis, self.grid.dim))
-        return q
+            return parallel.place(np.asarray(q, dtype=self.dtype), n, axis, self.grid.dim)
+        return jnp.asarray(q, self.dtype)
 
     def fields(self, q) -> dict:
-        return {k: np.asarray(v) for k, v in _fields(self.eq, q).items()}
+        return {k: to_host(v) for k, v in _fields(self.eq, q).items()}
 
     @property
     def field_names(self):
@@ -114,7 +116,7 @@ class Simulation:
             "precision": cfg.numerics.precision,
             "source": "hertzflow " + __version__,
         }
-        out_dir = Path(output) if output is not None else None
+        out_dir = Path(output) if output is not None and is_writer() else None
         path = out_dir / f"{cfg.name}.nc" if out_dir is not None else None
         checkpoints = out_dir is not None and cfg.output.checkpoints
         snapshots = []  # in memory when not writing to disk
@@ -125,15 +127,16 @@ class Simulation:
         probe_names = self.field_names if probe_meta else ()
         pending = {"t": [], "q": []}  # probe samples since the last snapshot
         if restart:
-            if out_dir is None:
+            if output is None:
                 raise CaseError("--restart needs the output directory of the interrupted run")
-            c = self._load_checkpoint(out_dir)
+            c = self._load_checkpoint(Path(output))  # every process reads it; process 0 writes
             q = self.place(c.q)
             t, stats["steps"], done = c.t, c.steps, c.snapshots
             if len(c.probe_times):
                 pending = {"t": [c.probe_times], "q": [c.probe_samples]}
-            writer = SnapshotWriter.resume(path, self.grid, names, done, probe_meta, probe_names, c.probe_count)
-            if cfg.output.vtk:
+            if out_dir is not None:
+                writer = SnapshotWriter.resume(path, self.grid, names, done, probe_meta, probe_names, c.probe_count)
+            if out_dir is not None and cfg.output.vtk:
                 from .io.vtk import VTKSeries
 
                 vtk_series = VTKSeries(out_dir, cfg.name, self.grid, resume_count=done)
@@ -160,11 +163,15 @@ class Simulation:
             else:
                 snapshots.append((t, f))
 
+        multi = jax.process_count() > 1  # every process must take the same collective steps
+
         def save_checkpoint(t, q):
+            if multi and output is not None and cfg.output.checkpoints:
+                q = to_host(q)  # a collective: all processes gather, process 0 writes
             if checkpoints:
                 pt = np.concatenate(pending["t"]) if pending["t"] else np.zeros(0)
                 pq = np.concatenate(pending["q"]) if pending["q"] else np.zeros((0, self.eq.nvar, len(probe_meta or ())))
-                ck.save(out_dir, cfg.name, ck.Checkpoint(np.asarray(q), t, stats["steps"], writer.count,
+                ck.save(out_dir, cfg.name, ck.Checkpoint(to_host(q), t, stats["steps"], writer.count,
                                                            self.resolved, __version__, writer.probe_count, pt, pq))
                 stats["last_checkpoint"] = _time.perf_counter()
 
@@ -192,13 +199,13 @@ class Simulation:
                                                               dt_min, probe_idx, PROBE_CAPACITY)
                     else:
                         q, t_dev, n, status = advance(self.scheme, self.eq, self.faces, q, t, t_out, chunk, dx, dt_min)
-                    status = int(status)
-                    n = int(n)
+                    status = int(to_host(status))
+                    n = int(to_host(n))
                     if probe_meta:
                         good = n if status in (0, 1) else n - 1  # not the sample of a failed step
-                        pending["t"].append(np.asarray(pt[:good]))
-                        pending["q"].append(np.asarray(pq[:good]))
-                    t = float(t_dev)
+                        pending["t"].append(to_host(pt)[:good])
+                        pending["q"].append(to_host(pq)[:good])
+                    t = float(to_host(t_dev))
                     wall = _time.perf_counter() - w0
                     if first:
                         stats["compile"] = wall  # first call: compile + a few steps
@@ -206,7 +213,8 @@ class Simulation:
                     else:
                         stats["wall"] += wall
                         stats["timed_steps"] = stats.get("timed_steps", 0) + n
-                        chunk = int(np.clip(chunk * (0.3 / max(wall, 1e-3)), 1, 100000))
+                        # wall-clock adaptive, except across hosts (same chunks everywhere)
+                        chunk = MULTIHOST_CHUNK if multi else int(np.clip(chunk * (0.3 / max(wall, 1e-3)), 1, 100000))
                     stats["steps"] += n
                     if bar:
                         bar.update(t, stats)
@@ -218,7 +226,8 @@ class Simulation:
                         if writer:
                             writer.set_attrs(status=status_text, stop_time=t, steps=stats["steps"])
                         raise NonPhysicalError(diag["message"], diag)
-                    if t < t_out and _time.perf_counter() - stats["last_checkpoint"] > cfg.output.checkpoint_interval:
+                    if (not multi and t < t_out
+                            and _time.perf_counter() - stats["last_checkpoint"] > cfg.output.checkpoint_interval):
                         save_checkpoint(t, q)
                 record(t, q)
                 save_checkpoint(t, q)
@@ -287,12 +296,12 @@ class Simulation:
         if steps <= 0:
             return q_start, t_start
         q, t, n, status = advance(self.scheme, self.eq, self.faces, q_start, t_start, t_out, steps, dx, dt_min)
-        return q, float(t)
+        return q, float(to_host(t))
 
     def _diagnose(self, q_bad, t_bad, q_good, t_good, status):
         eq = self.eq
-        qb = np.asarray(q_bad)
-        bad = ~np.asarray(eq.admissible(q_bad)) | ~np.all(np.isfinite(qb), axis=0)
+        qb = to_host(q_bad)
+        bad = ~to_host(eq.admissible(q_bad)) | ~np.all(np.isfinite(qb), axis=0)
         cells = np.argwhere(bad)
         idx = tuple(cells[0]) if len(cells) else tuple(np.unravel_index(0, self.grid.cells))
         X = [self.grid.centers(a)[i] for a, i in enumerate(idx)]
