@@ -80,12 +80,7 @@ class Simulation:
 
     @property
     def field_names(self):
-        names = ["density"]
-        names += ["velocity"] if self.eq.dim == 1 else [f"velocity_{a}" for a in "xyz"[: self.eq.dim]]
-        names += ["pressure", "volume_fraction", "sound_speed"]
-        if self.eq.full:
-            names += ["internal_energy", "contact_pressure"]
-        return names
+        return list(self.eq.output_names)
 
     def output_times(self):
         n = self.cfg.time.outputs
@@ -360,19 +355,7 @@ def _likely_cause(cfg, idx, grid, broken=()):
 
 @jax.jit
 def _fields(eq, q):
-    out = {"density": q[0]}
-    if eq.dim == 1:
-        out["velocity"] = q[1] / q[0]
-    else:
-        for a in range(eq.dim):
-            out[f"velocity_{'xyz'[a]}"] = q[1 + a] / q[0]
-    out["pressure"] = eq.pressure(q)
-    out["volume_fraction"] = eq.material.volume_fraction(q[0])
-    out["sound_speed"] = eq.sound_speed(q)
-    if eq.full:
-        out["internal_energy"] = eq._internal_energy(q)
-        out["contact_pressure"] = eq.contact_pressure(q)
-    return out
+    return eq.output_fields(q)
 
 
 def _dataset(sim, snapshots, attrs):

@@ -137,6 +137,34 @@ class CompactionEuler:
             out.append(sum(q[1 + a] * self.gravity[a] for a in range(self.dim)))
         return _pack(q, out)
 
+    # -- output -------------------------------------------------------------
+    @property
+    def output_names(self):
+        """Fields written to results (names from ``io.netcdf.FIELDS``)."""
+        names = ["density"]
+        names += ["velocity"] if self.dim == 1 else [f"velocity_{a}" for a in "xyz"[: self.dim]]
+        names += ["pressure", "volume_fraction", "sound_speed"]
+        if self.full:
+            names += ["internal_energy", "contact_pressure"]
+        return tuple(names)
+
+    def output_fields(self, q):
+        """``{name: field}`` for ``output_names``."""
+        v = thermo.specific_volume(q[0])
+        out = {"density": q[0]}
+        if self.dim == 1:
+            out["velocity"] = q[1] * v
+        else:
+            for a in range(self.dim):
+                out[f"velocity_{'xyz'[a]}"] = q[1 + a] * v
+        out["pressure"] = self.pressure(q)
+        out["volume_fraction"] = self.material.volume_fraction(q[0])
+        out["sound_speed"] = self.sound_speed(q)
+        if self.full:
+            out["internal_energy"] = self._internal_energy(q)
+            out["contact_pressure"] = self.contact_pressure(q)
+        return out
+
     def admissible(self, q):
         """True where the state is physical: rho > 0, alpha <= 1 for grains,
         non-negative thermal energy ``e - e_c`` in the full variant (a relative
