@@ -8,12 +8,9 @@ whose first axis is the variable (``q[i]`` is a field on the grid):
 """
 from __future__ import annotations
 
+from ..registry import registrar
+
 EQUATIONS: dict[str, type] = {}
 
 
-def register_equations(name: str):
-    def deco(cls):
-        EQUATIONS[name] = cls
-        return cls
-
-    return deco
+register_equations = registrar(EQUATIONS)

@@ -408,11 +408,9 @@ def validate(data: dict) -> CaseConfig:
         raise CaseError(_one_line(err, data)) from None
 
 
-def load_case(source, overrides=None) -> tuple[CaseConfig, dict]:
-    """Load a case from a path, a TOML string or a dict; returns (config, resolved dict)."""
-    if isinstance(source, CaseConfig):
-        data = source.model_dump(exclude_none=True)
-    elif isinstance(source, dict):
+def read_case(source, overrides=None) -> dict:
+    """The raw case dict of a path or a dict, overrides applied (not validated yet)."""
+    if isinstance(source, dict):
         data = source
     else:
         path = Path(source)
@@ -422,6 +420,12 @@ def load_case(source, overrides=None) -> tuple[CaseConfig, dict]:
             data = tomllib.loads(path.read_text())
         except tomllib.TOMLDecodeError as err:
             raise CaseError(f"{source}: not valid TOML ({err})") from None
-    data = apply_overrides(data, overrides)
-    cfg = validate(data)
+    return apply_overrides(data, overrides)
+
+
+def load_case(source, overrides=None) -> tuple[CaseConfig, dict]:
+    """Load a case from a path, a dict or a config; returns (config, resolved dict)."""
+    if isinstance(source, CaseConfig):
+        source = source.model_dump(exclude_none=True)
+    cfg = validate(read_case(source, overrides))
     return cfg, cfg.model_dump(exclude_none=True, mode="json")

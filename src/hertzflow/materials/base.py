@@ -17,18 +17,13 @@ automatic differentiation.
 """
 from __future__ import annotations
 
+from ..registry import registrar
+
 MATERIALS: dict[str, type] = {}
 
 
-def register_material(name: str):
-    """Register a material class under the name used in case files."""
-
-    def deco(cls):
-        MATERIALS[name] = cls
-        cls.registry_name = name
-        return cls
-
-    return deco
+#: register a material class under the name used in case files (``cls.registry_name``)
+register_material = registrar(MATERIALS, attribute="registry_name")
 
 
 class Material:

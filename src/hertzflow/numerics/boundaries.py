@@ -17,17 +17,10 @@ from ..grid import GHOSTS
 from ..materials import thermo
 from ..pytree import pytree_dataclass
 from .signals import Signal
+from ..registry import registrar
 
-BOUNDARIES = {}
-
-
-def register_boundary(name):
-    def deco(cls):
-        BOUNDARIES[name] = cls
-        cls.kind = name
-        return cls
-
-    return deco
+BOUNDARIES: dict = {}
+register_boundary = registrar(BOUNDARIES, attribute="kind")
 
 
 def _take(w, axis, start, stop):

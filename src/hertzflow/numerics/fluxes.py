@@ -3,19 +3,13 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+from ..registry import registrar
 
 # States are stacked arrays or tuples of per-variable arrays: combine leaf-wise.
 _map = jax.tree_util.tree_map
 
-FLUXES = {}
-
-
-def register_flux(name):
-    def deco(f):
-        FLUXES[name] = f
-        return f
-
-    return deco
+FLUXES: dict = {}
+register_flux = registrar(FLUXES)
 
 
 @register_flux("rusanov")

@@ -6,16 +6,10 @@ limited slope (per cell width).  Registered by the names used in case files.
 from __future__ import annotations
 
 import jax.numpy as jnp
+from ..registry import registrar
 
-LIMITERS = {}
-
-
-def register_limiter(name):
-    def deco(f):
-        LIMITERS[name] = f
-        return f
-
-    return deco
+LIMITERS: dict = {}
+register_limiter = registrar(LIMITERS)
 
 
 @register_limiter("minmod")

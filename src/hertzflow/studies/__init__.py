@@ -7,15 +7,21 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
+from ..registry import registrar
+
 STUDIES: dict = {}
 
 
-def register_study(name):
-    def deco(f):
-        STUDIES[name] = f
-        return f
+register_study = registrar(STUDIES)
 
-    return deco
+
+def write_study_outputs(ds, output_dir, figure) -> list:
+    """``DIR/<name>.nc`` and ``DIR/<name>.png`` (drawn by ``figure(ds, path)``) of a study."""
+    out = Path(output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    nc = out / f"{ds.attrs['case_name']}.nc"
+    ds.to_netcdf(nc, engine="h5netcdf")
+    return [nc, figure(ds, out / f"{ds.attrs['case_name']}.png")]
 
 
 def study_kind(path) -> str | None:

@@ -42,9 +42,17 @@ import numpy as np
 import pydantic
 from pydantic import Field
 
-from ..io.config import CaseConfig, CaseError, HertzMaterialConfig, RiemannInitial, _one_line, _Strict, validate
-from . import register_study
-from .wave_speed import read_case
+from ..io.config import (
+    CaseConfig,
+    CaseError,
+    HertzMaterialConfig,
+    RiemannInitial,
+    _one_line,
+    _Strict,
+    read_case,
+    validate,
+)
+from . import register_study, write_study_outputs
 
 __all__ = ["ChainConfig", "load", "compute", "run", "measure", "format_summary", "write_outputs"]
 
@@ -396,11 +404,7 @@ def figure(ds, path):
 
 
 def write_outputs(ds, output_dir) -> list[Path]:
-    out = Path(output_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    nc = out / f"{ds.attrs['case_name']}.nc"
-    ds.to_netcdf(nc, engine="h5netcdf")
-    return [nc, figure(ds, out / f"{ds.attrs['case_name']}.png")]
+    return write_study_outputs(ds, output_dir, figure)
 
 
 def run(case, overrides=None, output=None, progress: bool = False):

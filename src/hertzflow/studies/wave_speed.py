@@ -53,7 +53,6 @@ from __future__ import annotations
 
 import math
 import sys
-import tomllib
 from pathlib import Path
 from typing import Annotated
 
@@ -67,9 +66,9 @@ from ..io.config import (
     NumericsConfig,
     _one_line,
     _Strict,
-    apply_overrides,
+    read_case,
 )
-from . import register_study
+from . import register_study, write_study_outputs
 
 __all__ = ["WaveSpeedStudy", "load", "compute", "run", "write_outputs", "format_table"]
 
@@ -157,21 +156,6 @@ class WaveSpeedStudy(_Strict):
                 "(at small forces the pulse is a ~1e-9 relative density change)"
             )
         return self
-
-
-def read_case(case_path, overrides=None) -> dict:
-    """A study case as a dict (path, TOML text path or dict), overrides applied."""
-    if isinstance(case_path, dict):
-        data = case_path
-    else:
-        p = Path(case_path)
-        if not p.exists():
-            raise CaseError(f"{case_path}: no such case file")
-        try:
-            data = tomllib.loads(p.read_text())
-        except tomllib.TOMLDecodeError as err:
-            raise CaseError(f"{case_path}: not valid TOML ({err})") from None
-    return apply_overrides(data, overrides)
 
 
 def load(case_path, overrides=None) -> tuple[WaveSpeedStudy, dict]:
@@ -544,12 +528,7 @@ def figure(ds, path, cfg: WaveSpeedStudy | None = None):
 
 
 def write_outputs(ds, output_dir) -> list[Path]:
-    out = Path(output_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    nc = out / f"{ds.attrs['case_name']}.nc"
-    ds.to_netcdf(nc, engine="h5netcdf")
-    png = figure(ds, out / f"{ds.attrs['case_name']}.png")
-    return [nc, png]
+    return write_study_outputs(ds, output_dir, figure)
 
 
 def run(case, overrides=None, output=None, progress: bool = False):
