@@ -27,6 +27,7 @@ validation:
 nav:
   - Home: index.md
   - Theory: theory.md
+  - Hyperelastic (2D/3D): hyperelastic.md
   - Verification:
       - verification.md
       - Tables (docs/make_figures.py): figures/tables.md

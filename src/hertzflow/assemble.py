@@ -26,6 +26,14 @@ def build_material(cfg: C.CaseConfig):
     m = cfg.material
     if isinstance(m, C.IdealGasMaterialConfig):
         return IdealGas(gamma=float(m.gamma))
+    if isinstance(m, C.GranularMaterialConfig):
+        from .materials.granular import GranularMaterial
+
+        return GranularMaterial.from_grains(
+            m.grain_density, m.grain_diameter, m.young_modulus, m.poisson_ratio, m.critical_volume_fraction,
+            threshold_drop=m.threshold_drop, shear_scale=m.shear_scale, shear_modulus=m.shear_modulus,
+            shear_law=m.shear_law,
+        )
     return HertzMaterial.from_grains(
         m.grain_density, m.grain_diameter, m.young_modulus, m.poisson_ratio, m.critical_volume_fraction, m.gruneisen
     )
@@ -34,6 +42,10 @@ def build_material(cfg: C.CaseConfig):
 def build_equations(cfg: C.CaseConfig):
     d = cfg.dim
     g = tuple(float(v) for v in cfg.physics.gravity) or (0.0,) * d
+    if isinstance(cfg.material, C.GranularMaterialConfig):  # hyperelastic: density, momentum, distortion A
+        from .equations.hyperelastic import Hyperelastic
+
+        return Hyperelastic(material=build_material(cfg), gravity=g, dim=d, gravity_on=any(v != 0.0 for v in g))
     return CompactionEuler(
         material=build_material(cfg),
         gravity=g,
@@ -93,6 +105,8 @@ def state_primitive(eq, material, s: C.StateConfig):
     if eq.full:  # primitive: thermal pressure p - p_c (0 on the cold curve)
         pc = float(thermo.cold_pressure(material, np.float64(rho)))
         w.append(0.0 if s.pressure is None else float(s.pressure) - pc)
+    if hasattr(eq, "complete_primitive"):  # more state than (rho, u): hyperelastic adds the distortion A
+        return np.asarray(eq.complete_primitive(np.array(w)))
     return np.array(w)
 
 

@@ -52,7 +52,44 @@ class IdealGasMaterialConfig(_Strict):
     gamma: Annotated[float, Field(gt=1)] = Field(1.4, description="ratio of specific heats [-]")
 
 
-MaterialConfig = Annotated[Union[HertzMaterialConfig, IdealGasMaterialConfig], Field(discriminator="model")]
+class GranularMaterialConfig(_Strict):
+    """Hertz grains with a shear-dependent contact threshold (model.md section 2): the
+    hyperelastic equations (density, momentum, distortion A), barotropic, in 1, 2 or 3D."""
+
+    model: Literal["granular"]
+    energy: Literal["barotropic"] = "barotropic"
+    grain_density: Positive = Field(description="grain (solid) density rho_s [kg/m3]")
+    grain_diameter: Positive = Field(description="grain diameter D [m]")
+    young_modulus: Positive = Field(description="Young's modulus of the grains E_y [Pa]")
+    poisson_ratio: Annotated[float, Field(gt=-1, lt=0.5)] = Field(description="Poisson ratio nu [-]")
+    critical_volume_fraction: Fraction = Field(description="contact threshold at zero shear alpha_c0 [-]")
+    threshold_drop: Annotated[float, Field(ge=0)] = Field(
+        0.0, description="drop Dalpha of the threshold with shear, alpha_c = alpha_c0 - Dalpha phi(gamma_s) [-] "
+        "(< critical_volume_fraction)"
+    )
+    shear_scale: Positive = Field(0.1, description="shear strain gamma_0 of the threshold law [-]")
+    shear_law: Literal["gaussian", "rational", "linear-saturating"] = Field(
+        "gaussian",
+        description="phi(gamma_s), x = gamma_s^2/gamma_0^2: 'gaussian' 1 - exp(-x), 'rational' x/(1 + x), "
+        "'linear-saturating' min(gamma_s/gamma_0, 1)",
+    )
+    shear_modulus: Annotated[float, Field(ge=0)] = Field(
+        0.0, description="optional classical shear energy mu/(2 rho_s) gamma_s^2, mu [Pa] (0: off)"
+    )
+
+    @model_validator(mode="after")
+    def _threshold_stays_positive(self):
+        if self.threshold_drop >= self.critical_volume_fraction:
+            raise ValueError(
+                f"material.threshold_drop = {self.threshold_drop}: must be < critical_volume_fraction "
+                f"= {self.critical_volume_fraction}"
+            )
+        return self
+
+
+MaterialConfig = Annotated[
+    Union[HertzMaterialConfig, IdealGasMaterialConfig, GranularMaterialConfig], Field(discriminator="model")
+]
 
 
 # -- grid, time, numerics -----------------------------------------------------
@@ -361,7 +398,7 @@ def _format_loc(loc) -> str:
     for p in loc:
         if isinstance(p, int):
             parts.append(f"[{p}]")
-        elif p in ("hertz", "ideal_gas", "riemann", "uniform", "pulse", "simple_wave", "velocity", "pressure", "transmissive", "wall", "periodic") or "[" in str(p) or p.startswith("function-"):
+        elif p in ("hertz", "ideal_gas", "granular", "riemann", "uniform", "pulse", "simple_wave", "velocity", "pressure", "transmissive", "wall", "periodic") or "[" in str(p) or p.startswith("function-"):
             continue  # discriminator tags and validator names carry no key
         else:
             parts.append(("." if parts else "") + str(p))

@@ -70,6 +70,8 @@ class ImposedVelocity:
     def ghosts(self, eq, w, axis, side, t, ng):
         g = _edge(w, axis, side, ng)
         ub = self.velocity(t)
+        if hasattr(eq, "mirror"):  # tensor state (hyperelastic: the distortion A) mirrors too
+            return eq.mirror(g, axis).at[1 + axis].add(2.0 * ub)
         return g.at[1 + axis].set(2.0 * ub - g[1 + axis])
 
 

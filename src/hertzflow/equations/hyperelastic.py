@@ -1,0 +1,402 @@
+"""Hyperelastic granular equations with dilatancy (model.md section 2), barotropic, 1-3 D.
+
+    d rho/dt      + div(rho u)              = 0
+    d(rho u)/dt   + div(rho u (x) u - sigma) = rho g
+    dA_ij/dt      + d(A_ik u_k)/dx_j         = 0            (conservative form)
+
+``A = F^-1`` is the distortion (cobasis).  The code uses the **conservative
+form** above, without the Godunov-Peshkov-Romenski term
+``u_k (dA_ij/dx_k - dA_ik/dx_j)``: that term is non-conservative and needs
+gradients inside the step, which the finite-volume interface here (``flux``,
+``source(q)``) does not offer.  The involution ``curl A = 0`` is therefore
+only kept up to truncation error; ``tests/test_hyperelastic.py`` measures the
+drift (docs/hyperelastic.md).  In the x-direction Jacobian the two forms differ
+only in the transverse components ``A_ij`` (``j != x``): eigenvalue 0 here, ``u_x``
+in GPR; the acoustic part, which sets the time step, is the same.
+
+Stress, with the volume fraction taken from the mass equation (``alpha = rho/rho_s``)
+and ``e(v, A)`` depending on ``A`` only through its unimodular part
+(``materials.granular``):
+
+    sigma = -p I - rho A^T (de/dA)|_v ,     p = -de/dv|_A = rho^2 de/drho
+
+``A^T de/dA`` is traceless (``e`` is invariant under ``A -> lambda A``), so
+``p = -tr(sigma)/d`` is the mean stress.  Derivatives are automatic: reverse
+mode of the sum of the (cell-wise) energy gives the per-cell gradient.
+
+Layout: conserved ``q = (rho, rho u_1..u_d, A_11, A_12, .., A_dd)`` (row-major
+A), primitive ``w = (rho, u_1..u_d, A_11, .., A_dd)``: the velocity stays at
+indices ``1..d`` as the boundaries expect.  A primitive state with only
+``1 + d`` entries (density and velocity) is completed with the isotropic
+distortion ``A = (alpha/alpha_c0)^(1/d) I``: the reference configuration is
+the loose packing at the contact threshold, ``rho_0 = rho_s alpha_c0``, so that
+``det A = rho/rho_0`` is consistent with the mass equation.
+
+Wave speeds (direction ``n``, in the frame moving with ``u_n``): plane waves give
+``c^2 u' = M(n) u'`` with the d x d matrix
+
+    M(n) u' = -(1/rho) dsigma[rho (n.u'), (A u') (x) n] n ,
+
+the acoustic tensor over rho in these variables.  The eigenvalues of the
+flux Jacobian along ``n`` are ``u_n +- sqrt(lambda(M))``, ``u_n`` and ``0``; so
+``max_speed = |u_n| + sqrt(spectral radius of M)`` is exact where all
+``lambda(M) >= 0`` (hyperbolic) and an upper bound on the modulus of every
+eigenvalue where some are negative or complex (loss of hyperbolicity): the
+safeguard keeps Rusanov's dissipation at least as large as the growth rate
+of the ill-posed modes at the grid scale.  The spectral radius is exact in
+closed form for d <= 2; for d = 3 it is computed from the symmetric part of
+``M`` (``M`` is symmetric up to round-off for these energies, tested).
+"""
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..materials import thermo
+from ..materials.granular import determinant, shear_strain_squared
+from ..pytree import pytree_dataclass, static
+from .base import register_equations
+
+
+def _pack(like, items):
+    if isinstance(like, (tuple, list)):
+        return tuple(items)
+    return jnp.stack(items)
+
+
+@register_equations("hyperelastic")
+@pytree_dataclass
+class Hyperelastic:
+    material: object
+    gravity: tuple = (0.0,)
+    dim: int = static(1)
+    gravity_on: bool = static(False)
+    #: directions sampled per cell by ``non_hyperbolic`` (2D: angles in [0, pi))
+    directions: int = static(12)
+
+    energy = "barotropic"
+    full = False
+
+    # -- layout -----------------------------------------------------------
+    @property
+    def nvar(self) -> int:
+        return 1 + self.dim + self.dim * self.dim
+
+    def a_index(self, i: int, j: int) -> int:
+        return 1 + self.dim + i * self.dim + j
+
+    @property
+    def _a_names(self):
+        ax = "xyz"
+        return tuple(f"distortion_{ax[i]}{ax[j]}" for i in range(self.dim) for j in range(self.dim))
+
+    @property
+    def conserved_names(self):
+        axes = "xyz"[: self.dim]
+        return ("density",) + tuple(f"momentum_{a}" for a in axes) + self._a_names
+
+    @property
+    def primitive_names(self):
+        axes = "xyz"[: self.dim]
+        return ("density",) + tuple(f"velocity_{a}" for a in axes) + self._a_names
+
+    def distortion(self, q):
+        d = self.dim
+        return tuple(tuple(q[self.a_index(i, j)] for j in range(d)) for i in range(d))
+
+    @property
+    def reference_density(self):
+        """``rho_0 = rho_s alpha_c0``: ``det A = rho/rho_0`` for the initial isotropic distortion."""
+        return self.material.grain_density * self.material.critical_volume_fraction
+
+    # -- variables --------------------------------------------------------
+    def complete_primitive(self, w):
+        """``(rho, u..)`` -> ``(rho, u.., A)`` with ``A = (rho/rho_0)^(1/d) I``."""
+        d = self.dim
+        rho = w[0]
+        s = (rho / self.reference_density) ** (1.0 / d)
+        zero = jnp.zeros_like(s) if not isinstance(rho, float) else 0.0
+        A = [s if i == j else zero for i in range(d) for j in range(d)]
+        items = [w[a] for a in range(1 + d)] + A
+        if isinstance(w, np.ndarray):
+            return np.stack([np.broadcast_to(np.asarray(x, dtype=float), np.shape(rho)) for x in items])
+        return _pack(w, items)
+
+    def to_primitive(self, q):
+        rho = q[0]
+        inv = thermo.specific_volume(rho)
+        d = self.dim
+        out = [rho] + [q[1 + a] * inv for a in range(d)] + [q[k] for k in range(1 + d, self.nvar)]
+        return _pack(q, out)
+
+    def to_conserved(self, w):
+        if len(w) == 1 + self.dim:
+            w = self.complete_primitive(w)
+        rho = w[0]
+        d = self.dim
+        out = [rho] + [rho * w[1 + a] for a in range(d)] + [w[k] for k in range(1 + d, self.nvar)]
+        return _pack(w, out)
+
+    # -- constitutive law -------------------------------------------------
+    def _gradients(self, rho, A):
+        """``(e, de/dv, de/dA)`` per cell (reverse mode of the cell-wise sum)."""
+        v = thermo.specific_volume(rho)
+
+        def total(v, A):
+            e = self.material.energy(v, A)
+            return jnp.sum(e), e
+
+        (dv, dA), e = jax.grad(total, argnums=(0, 1), has_aux=True)(v, A)
+        return e, dv, dA
+
+    def stress_from(self, rho, A):
+        """Cauchy stress ``sigma[i][j]`` (symmetrised) and the mean pressure ``p``."""
+        d = self.dim
+        _, dv, dA = self._gradients(rho, A)
+        p = -dv
+        # rho A^T dE/dA
+        t = [[rho * sum(A[m][i] * dA[m][j] for m in range(d)) for j in range(d)] for i in range(d)]
+        sig = [[None] * d for _ in range(d)]
+        for i in range(d):
+            for j in range(d):
+                s = -0.5 * (t[i][j] + t[j][i])
+                sig[i][j] = s - p if i == j else s
+        return tuple(tuple(r) for r in sig), p
+
+    def stress(self, q):
+        return self.stress_from(q[0], self.distortion(q))[0]
+
+    def pressure(self, q):
+        """Mean stress ``p = -tr(sigma)/d`` (= rho^2 de/drho)."""
+        _, dv, _ = self._gradients(q[0], self.distortion(q))
+        return -dv
+
+    # -- waves ------------------------------------------------------------
+    def wave_tensor(self, q, ls=None):
+        """``C[i][j][k][l] = -(1/rho) dsigma_ij[T_kl]`` with the tangents ``T_kl = (rho delta_kl, A_:k (x) e_l)``.
+
+        ``M(n)_ik = sum_jl C_ijkl n_j n_l``: one set of ``d^2`` forward derivatives
+        of the stress serves every direction.  ``ls``: the ``l`` to compute
+        (others are None), e.g. ``(axis,)`` for the grid direction ``axis``.
+        """
+        d = self.dim
+        rho = q[0]
+        A = self.distortion(q)
+        ls = range(d) if ls is None else ls
+
+        def stress(rho, A):
+            return self.stress_from(rho, A)[0]
+
+        zero = jnp.zeros_like(rho)
+        inv = -1.0 / rho
+        C = [[[[None] * d for _ in range(d)] for _ in range(d)] for _ in range(d)]
+        for k in range(d):
+            for l in ls:
+                drho = rho if k == l else zero
+                dA = tuple(tuple(A[i][k] if j == l else zero for j in range(d)) for i in range(d))
+                _, ds = jax.jvp(stress, (rho, A), (drho, dA))
+                for i in range(d):
+                    for j in range(d):
+                        C[i][j][k][l] = ds[i][j] * inv
+        return C
+
+    @staticmethod
+    def _contract(C, n):
+        d = len(n)
+        return tuple(
+            tuple(
+                sum(C[i][j][k][l] * (n[j] * n[l]) for j in range(d) for l in range(d) if n[j] != 0.0 and n[l] != 0.0)
+                for k in range(d)
+            )
+            for i in range(d)
+        )
+
+    def acoustic_matrix(self, q, n):
+        """``M(n)`` (nested ``M[i][k]`` of fields): ``c^2`` of the plane waves along the unit ``n`` (floats)."""
+        ls = tuple(l for l in range(self.dim) if n[l] != 0.0)
+        return self._contract(self.wave_tensor(q, ls), n)
+
+    def acoustic_eigen_bounds(self, q, n):
+        """``(lambda_min_real, spectral_radius, complex)`` of ``M(n)`` per cell.
+
+        ``lambda_min_real``: smallest real part of the eigenvalues (< 0 or
+        ``complex``: not hyperbolic in direction ``n``).
+        """
+        M = self.acoustic_matrix(q, n)
+        return _eigen_bounds(M)
+
+    def wave_speed(self, q, axis: int):
+        """Fastest acoustic speed along ``axis``: ``sqrt(spectral radius of M(e_axis))``."""
+        n = tuple(1.0 if a == axis else 0.0 for a in range(self.dim))
+        _, rad, _ = self.acoustic_eigen_bounds(q, n)
+        return jnp.sqrt(jnp.maximum(rad, 0.0))
+
+    def signal_speeds(self, q, axis: int):
+        un = q[1 + axis] * thermo.specific_volume(q[0])
+        c = self.wave_speed(q, axis)
+        return un - c, un + c
+
+    def max_speed(self, q, axis: int):
+        un = q[1 + axis] * thermo.specific_volume(q[0])
+        return jnp.abs(un) + self.wave_speed(q, axis)
+
+    def sample_directions(self):
+        """Unit directions checked by ``non_hyperbolic`` (n and -n are equivalent)."""
+        d = self.dim
+        if d == 1:
+            return [(1.0,)]
+        if d == 2:
+            th = np.pi * np.arange(self.directions) / self.directions
+            return [(float(np.cos(t)), float(np.sin(t))) for t in th]
+        dirs = []
+        for v in ([1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 0], [1, -1, 0], [1, 0, 1], [1, 0, -1], [0, 1, 1],
+                  [0, 1, -1], [1, 1, 1], [1, 1, -1], [1, -1, 1], [-1, 1, 1]):
+            v = np.asarray(v, float)
+            dirs.append(tuple(float(c) for c in v / np.linalg.norm(v)))
+        return dirs
+
+    def non_hyperbolic(self, q, tol=1e-10, C=None):
+        """Per-cell flag: ``M(n)`` has a negative or complex eigenvalue for a sampled ``n``.
+
+        ``tol`` is relative to the spectral radius (round-off where shear-wave
+        eigenvalues vanish).  ``C``: a precomputed ``wave_tensor(q)``.
+        """
+        C = self.wave_tensor(q) if C is None else C
+        flag = jnp.zeros(jnp.shape(q[0]), bool)
+        for n in self.sample_directions():
+            lmin, rad, cplx = _eigen_bounds(self._contract(C, n))
+            flag = flag | cplx | (lmin < -tol * rad)
+        return flag
+
+    # -- fluxes -----------------------------------------------------------
+    def flux(self, q, axis: int):
+        d = self.dim
+        rho = q[0]
+        inv = thermo.specific_volume(rho)
+        u = [q[1 + k] * inv for k in range(d)]
+        A = self.distortion(q)
+        sig, _ = self.stress_from(rho, A)
+        out = [q[1 + axis]]
+        for i in range(d):
+            out.append(q[1 + i] * u[axis] - sig[i][axis])
+        zero = jnp.zeros_like(rho)
+        for i in range(d):
+            Au = sum(A[i][k] * u[k] for k in range(d))
+            for j in range(d):
+                out.append(Au if j == axis else zero)
+        return _pack(q, out)
+
+    def source(self, q):
+        rho = q[0]
+        zero = jnp.zeros_like(rho)
+        out = [zero] + [rho * self.gravity[a] for a in range(self.dim)] + [zero] * (self.dim * self.dim)
+        return _pack(q, out)
+
+    def mirror(self, w, axis: int):
+        """Mirror image of primitive states across a plane normal to ``axis``.
+
+        ``x_axis -> -x_axis`` maps ``u_axis -> -u_axis`` and ``A -> R A R`` with
+        ``R = diag(.., -1 (axis), ..)``: the components ``A_ij`` with exactly one
+        index equal to ``axis`` change sign (``det A`` is kept).
+        """
+        idx = [1 + axis] + [self.a_index(i, j) for i in range(self.dim) for j in range(self.dim)
+                            if (i == axis) != (j == axis)]
+        sign = np.ones(self.nvar)
+        sign[idx] = -1.0
+        if isinstance(w, (tuple, list)):
+            return tuple(x * s if s < 0 else x for x, s in zip(w, sign))
+        return w * jnp.asarray(sign, w.dtype).reshape((-1,) + (1,) * (w.ndim - 1))
+
+    def admissible(self, q):
+        """rho > 0, alpha <= 1, det A > 0."""
+        rho = q[0]
+        return (rho > 0.0) & (rho <= self.material.grain_density) & (determinant(self.distortion(q)) > 0.0)
+
+    # -- output -------------------------------------------------------------
+    @property
+    def output_names(self):
+        d = self.dim
+        names = ["density"]
+        names += ["velocity"] if d == 1 else [f"velocity_{a}" for a in "xyz"[:d]]
+        names += ["pressure", "volume_fraction", "sound_speed", "distortion_volume_error"]
+        if d > 1:
+            names += ["shear_strain", "contact_threshold"]
+            names += [f"stress_{'xyz'[i]}{'xyz'[j]}" for i in range(d) for j in range(i, d)]
+            names += ["non_hyperbolic"]
+        return tuple(names)
+
+    def output_fields(self, q):
+        d = self.dim
+        rho = q[0]
+        v = thermo.specific_volume(rho)
+        A = self.distortion(q)
+        out = {"density": rho}
+        if d == 1:
+            out["velocity"] = q[1] * v
+        else:
+            for a in range(d):
+                out[f"velocity_{'xyz'[a]}"] = q[1 + a] * v
+        sig, p = self.stress_from(rho, A)
+        out["pressure"] = p
+        out["volume_fraction"] = self.material.volume_fraction(rho)
+        C = self.wave_tensor(q)
+        speeds = []
+        for a in range(d):
+            n = tuple(1.0 if b == a else 0.0 for b in range(d))
+            speeds.append(jnp.sqrt(jnp.maximum(_eigen_bounds(self._contract(C, n))[1], 0.0)))
+        out["sound_speed"] = jnp.max(jnp.stack(speeds), axis=0)
+        out["distortion_volume_error"] = self.reference_density * determinant(A) * v - 1.0
+        if d > 1:
+            g2 = shear_strain_squared(A)
+            out["shear_strain"] = jnp.sqrt(jnp.maximum(g2, 0.0))
+            out["contact_threshold"] = self.material.threshold(g2)
+            for i in range(d):
+                for j in range(i, d):
+                    out[f"stress_{'xyz'[i]}{'xyz'[j]}"] = sig[i][j]
+            out["non_hyperbolic"] = self.non_hyperbolic(q, C=C).astype(rho.dtype)
+        return out
+
+
+# -- eigenvalues of small matrices of fields ----------------------------------------
+def _eigen_bounds(M):
+    d = len(M)
+    if d == 1:
+        m = M[0][0]
+        return m, jnp.abs(m), jnp.zeros(jnp.shape(m), bool)
+    if d == 2:
+        tr = M[0][0] + M[1][1]
+        det = M[0][0] * M[1][1] - M[0][1] * M[1][0]
+        half = 0.5 * tr
+        disc = half * half - det
+        cplx = disc < 0.0
+        r = jnp.sqrt(jnp.maximum(disc, 0.0))
+        lo, hi = half - r, half + r
+        rad = jnp.where(cplx, jnp.sqrt(jnp.abs(det)), jnp.maximum(jnp.abs(lo), jnp.abs(hi)))
+        return jnp.where(cplx, half, lo), rad, cplx
+    # d = 3: symmetric part, trigonometric closed form (Smith 1961)
+    S = [[0.5 * (M[i][j] + M[j][i]) for j in range(3)] for i in range(3)]
+    lo, hi = _sym3_extremes(S)
+    rad = jnp.maximum(jnp.abs(lo), jnp.abs(hi))
+    return lo, rad, jnp.zeros(jnp.shape(lo), bool)
+
+
+def _sym3_extremes(S):
+    """Smallest and largest eigenvalue of a symmetric 3 x 3 matrix of fields."""
+    q = (S[0][0] + S[1][1] + S[2][2]) / 3.0
+    p1 = S[0][1] ** 2 + S[0][2] ** 2 + S[1][2] ** 2
+    p2 = (S[0][0] - q) ** 2 + (S[1][1] - q) ** 2 + (S[2][2] - q) ** 2 + 2.0 * p1
+    p = jnp.sqrt(p2 / 6.0)
+    tiny = p <= 1e-300 + 1e-14 * jnp.abs(q)
+    ps = jnp.where(tiny, 1.0, p)
+    B = [[(S[i][j] - (q if i == j else 0.0)) / ps for j in range(3)] for i in range(3)]
+    detB = (
+        B[0][0] * (B[1][1] * B[2][2] - B[1][2] * B[2][1])
+        - B[0][1] * (B[1][0] * B[2][2] - B[1][2] * B[2][0])
+        + B[0][2] * (B[1][0] * B[2][1] - B[1][1] * B[2][0])
+    )
+    r = jnp.clip(0.5 * detB, -1.0, 1.0)
+    phi = jnp.arccos(r) / 3.0
+    hi = q + 2.0 * p * jnp.cos(phi)
+    lo = q + 2.0 * p * jnp.cos(phi + 2.0 * np.pi / 3.0)
+    return jnp.where(tiny, q, lo), jnp.where(tiny, q, hi)

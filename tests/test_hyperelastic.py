@@ -1,0 +1,478 @@
+"""Hyperelastic granular equations (model.md section 2): stress, waves, hyperbolicity, 2D vs 1D, curl drift.
+
+The 2D runs share one grid shape and one set of faces (P x P, periodic), so the
+jitted loop is compiled once for each equation set and reused.
+"""
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from conftest import case_dict
+from hertzflow.analysis import hyperbolicity as H
+from hertzflow.equations.hyperelastic import Hyperelastic
+from hertzflow.exact import riemann_hertz
+from hertzflow.io.config import CaseError, load_case
+from hertzflow.io.netcdf import FIELDS
+from hertzflow.materials import HertzMaterial
+from hertzflow.materials.granular import SHEAR_LAWS, GranularMaterial, shear_strain_squared
+from hertzflow.simulation import Simulation, run
+
+GRAINS = (2700.0, 0.05, 5e10, 0.25, 0.6)  # rho_s, D, E_y, nu, alpha_c0 of examples/riemann_1d.toml
+HERTZ = HertzMaterial.from_grains(*GRAINS)
+
+
+def granular(**kw):
+    kw = {"threshold_drop": 0.04, "shear_scale": 0.1, **kw}
+    return GranularMaterial.from_grains(*GRAINS, **kw)
+
+
+def _state(eq, alpha, A, u=None):
+    d = eq.dim
+    u = np.zeros(d) if u is None else np.asarray(u, float)
+    return jnp.asarray(np.concatenate([[2700.0 * alpha], 2700.0 * alpha * u, np.asarray(A, float).ravel()]))
+
+
+def _random_states(eq, n, seed, shear=0.08):
+    r = np.random.default_rng(seed)
+    d = eq.dim
+    out = []
+    for _ in range(n):
+        alpha = r.uniform(0.58, 0.7)
+        A = (alpha / 0.6) ** (1.0 / d) * (np.eye(d) + shear * r.normal(size=(d, d)))
+        out.append(np.asarray(_state(eq, alpha, A, r.normal(0, 20, d))))
+    return jnp.asarray(np.stack(out, axis=1))  # (nvar, n)
+
+
+# -- case files -------------------------------------------------------------------
+def _granular_case(**material):
+    c = case_dict("riemann_1d")
+    c["material"] = {**c["material"], "model": "granular", **material}
+    return c
+
+
+def test_case_file_builds_the_hyperelastic_equations():
+    sim = Simulation.from_case(_granular_case(threshold_drop=0.04, shear_scale=0.1, shear_law="rational"))
+    assert isinstance(sim.eq, Hyperelastic) and sim.eq.nvar == 3
+    assert sim.eq.material.shear_law == "rational" and float(sim.eq.material.threshold_drop) == 0.04
+    for n in sim.eq.output_names:
+        assert n in FIELDS, n
+    eq2 = Hyperelastic(material=granular(), gravity=(0.0, 0.0), dim=2)
+    for n in eq2.output_names:
+        assert n in FIELDS, n
+
+
+@pytest.mark.parametrize(
+    "key, value, message",
+    [
+        ("threshold_drop", 0.6, "material.threshold_drop = 0.6: must be < critical_volume_fraction = 0.6"),
+        ("threshold_drop", -0.01, "material.threshold_drop = -0.01: input should be greater than or equal to 0"),
+        ("shear_scale", 0.0, "material.shear_scale = 0.0: input should be greater than 0"),
+        ("shear_modulus", -1.0, "material.shear_modulus = -1.0: input should be greater than or equal to 0"),
+        ("poisson_ratio", 0.5, "material.poisson_ratio = 0.5: input should be less than 0.5"),
+    ],
+)
+def test_case_file_ranges(key, value, message):
+    with pytest.raises(CaseError) as err:
+        load_case(_granular_case(**{key: value}))
+    assert str(err.value).startswith(message)
+
+
+def test_case_file_rejects_unknown_shear_law_and_full_energy():
+    with pytest.raises(CaseError, match="shear_law"):
+        load_case(_granular_case(shear_law="cubic"))
+    with pytest.raises(CaseError, match="energy"):
+        load_case(_granular_case(energy="full"))
+
+
+# -- stress -------------------------------------------------------------------------
+@pytest.mark.parametrize("d", [1, 2, 3])
+def test_pure_compaction_stress_is_the_hertz_pressure(d):
+    """A = s I (no shear): sigma = -p_c I with p_c = (5/2) k rho_c delta^(3/2), whatever s (only rho counts)."""
+    eq = Hyperelastic(material=granular(), gravity=(0.0,) * d, dim=d)
+    alpha = np.array([0.55, 0.6, 0.605, 0.61, 0.65, 0.75])
+    for s in (1.0, 1.07):  # the volumetric part of A does not enter the energy
+        q = jnp.stack([jnp.asarray(2700.0 * alpha)] + [jnp.zeros(6)] * d
+                      + [jnp.full(6, s if i == j else 0.0) for i in range(d) for j in range(d)])
+        sig, p = jax.jit(lambda q: eq.stress_from(q[0], eq.distortion(q)))(q)
+        delta = np.maximum(1.0 - 0.6 / alpha, 0.0)
+        pc = 2.5 * HERTZ.k * HERTZ.critical_density * delta**1.5
+        np.testing.assert_allclose(p, pc, rtol=1e-12, atol=1e-9)  # cancellation in delta = 1 - alpha_c/alpha
+        for i in range(d):
+            for j in range(d):
+                np.testing.assert_allclose(sig[i][j], -pc if i == j else 0.0, rtol=1e-12, atol=1e-9 * pc.max())
+
+
+@pytest.mark.parametrize("law", SHEAR_LAWS)
+@pytest.mark.parametrize("d", [2, 3])
+def test_stress_against_finite_differences_of_the_energy(d, law):
+    """Sheared states: sigma = -p I - rho A^T de/dA|_v, p = -de/dv, by central differences; and the
+    equivalent form sigma = -rho A^T d(e(rho_0 det A, A))/dA when rho = rho_0 det A."""
+    m = granular(shear_law=law, shear_modulus=2.0e6)
+    eq = Hyperelastic(material=m, gravity=(0.0,) * d, dim=d)
+    r = np.random.default_rng(3)
+    e = lambda v, A: float(m.energy(jnp.asarray(v), tuple(tuple(jnp.asarray(A[i, j]) for j in range(d)) for i in range(d))))
+    for _ in range(3):
+        A = (np.eye(d) + 0.06 * r.normal(size=(d, d))) * 1.02
+        rho = 2700.0 * 0.62
+        v = 1.0 / rho
+        hv, hA = 1e-6 * v, 1e-6
+        p = -(e(v + hv, A) - e(v - hv, A)) / (2 * hv)
+        dA = np.zeros((d, d))
+        for i in range(d):
+            for j in range(d):
+                E = np.zeros((d, d))
+                E[i, j] = hA
+                dA[i, j] = (e(v, A + E) - e(v, A - E)) / (2 * hA)
+        sig_fd = -p * np.eye(d) - rho * A.T @ dA
+        sig, pa = eq.stress_from(jnp.asarray(rho), tuple(tuple(jnp.asarray(A[i, j]) for j in range(d)) for i in range(d)))
+        sig = np.array([[float(sig[i][j]) for j in range(d)] for i in range(d)])
+        scale = np.abs(sig_fd).max()
+        np.testing.assert_allclose(sig, sig_fd, atol=1e-6 * scale)
+        np.testing.assert_allclose(float(pa), -np.trace(sig) / d, rtol=1e-12)  # A^T de/dA is traceless
+        assert np.abs(sig - sig.T).max() < 1e-6 * scale  # symmetric before symmetrisation (FD)
+        # rho tied to det A: e~(A) = e(1/(rho_0 det A), A), sigma = -rho A^T de~/dA
+        rho0 = rho / np.linalg.det(A)
+        et = lambda A: e(1.0 / (rho0 * np.linalg.det(A)), A)
+        dAt = np.zeros((d, d))
+        for i in range(d):
+            for j in range(d):
+                E = np.zeros((d, d))
+                E[i, j] = hA
+                dAt[i, j] = (et(A + E) - et(A - E)) / (2 * hA)
+        np.testing.assert_allclose(sig, -rho * A.T @ dAt, atol=1e-6 * scale)
+
+
+def test_simple_shear_gamma_s_equals_gamma():
+    for d in (2, 3):
+        for g in (0.0, 0.1, 0.5):
+            A = np.eye(d)
+            A[0, 1] = -g
+            A *= 1.3  # volume does not count
+            g2 = shear_strain_squared(tuple(tuple(jnp.asarray(A[i, j]) for j in range(d)) for i in range(d)))
+            assert float(g2) == pytest.approx(g * g, abs=1e-14)
+
+
+def test_stress_ratio_peak_is_a_friction_coefficient():
+    """model.md: simple shear at fixed volume, |tau|/p rises to a maximum and falls; the maximum does
+    not depend on the compaction; gaussian law: ~0.86 Dalpha/(gamma_0 alpha_c) at gamma_0/sqrt(2) (~0.59)."""
+    m = granular()
+    g = np.linspace(0.0, 0.3, 3001)
+    peaks = []
+    for alpha in (0.61, 0.65, 0.72):
+        ratio, tau, p = H.stress_ratio(m, alpha, g)
+        i = int(np.argmax(ratio))
+        assert 0 < i < len(g) - 1 and ratio[-1] < 0.3 * ratio[i]  # rises, then falls
+        assert np.all(np.diff(ratio[: i + 1]) > 0) and np.all(np.diff(ratio[i:]) < 0)
+        assert np.all(tau[1:] > 0)  # positive gamma, positive shear stress
+        # closed form: |tau|/p = Dalpha phi'(gamma) / alpha_c(gamma), independent of alpha
+        phi_p = 2 * g / 0.01 * np.exp(-g * g / 0.01)
+        closed = 0.04 * phi_p / (0.6 - 0.04 * (1 - np.exp(-g * g / 0.01)))
+        np.testing.assert_allclose(ratio[1:], closed[1:], rtol=1e-10)
+        peaks.append((g[i], ratio[i]))
+    (g0, r0), *rest = peaks
+    for gi, ri in rest:
+        assert gi == g0 and ri == pytest.approx(r0, rel=1e-12)
+    assert g0 == pytest.approx(0.1 / np.sqrt(2), abs=0.002)
+    assert r0 == pytest.approx(0.59, abs=0.005)  # 0.5875; 0.86*Dalpha/(gamma_0 alpha_c0) = 0.573
+    assert r0 == pytest.approx(0.8578 * 0.04 / (0.1 * (0.6 - 0.04 * (1 - np.exp(-0.5)))), rel=2e-3)
+
+
+# -- wave speeds ---------------------------------------------------------------------
+@pytest.mark.parametrize("d", [1, 2, 3])
+def test_max_speed_against_the_flux_jacobian_eigenvalues(d):
+    """max_speed = max |eigenvalue| of jax.jacfwd(flux) where the spectrum is real, and an upper bound
+    on |eigenvalue| (the safeguard) where it is complex; some sampled states are of each kind."""
+    eq = Hyperelastic(material=granular(), gravity=(0.0,) * d, dim=d)
+    q = _random_states(eq, 48, seed=d)
+
+    @jax.jit
+    def jac_and_speed(q):
+        J = [jax.vmap(jax.jacfwd(lambda s: eq.flux(s, a)), in_axes=1)(q) for a in range(d)]
+        return J, [eq.max_speed(q, a) for a in range(d)], [eq.signal_speeds(q, a) for a in range(d)]
+
+    Js, speeds, signals = jac_and_speed(q)
+    n_real = n_cplx = 0
+    for axis in range(d):
+        ev = np.linalg.eigvals(np.asarray(Js[axis]))
+        top = np.abs(ev).max(axis=1)
+        s = np.asarray(speeds[axis])
+        real = np.abs(ev.imag).max(axis=1) <= 1e-9 * top
+        # loose grains (alpha < alpha_c(gamma_s)): no wave speed, u_n is a defective eigenvalue (Jordan
+        # block) that eigvals finds to ~sqrt(eps) only
+        c = s - np.abs(np.asarray(q[1 + axis] / q[0]))
+        tol = np.where(c > 1e-6 * s, 1e-10, 1e-6)
+        assert np.all(np.abs(s - top)[real] <= tol[real] * top[real])
+        assert np.all(s >= top * (1 - tol))
+        lo, hi = signals[axis]
+        np.testing.assert_allclose(hi - lo, 2 * c, rtol=1e-12, atol=1e-9)
+        n_real += real.sum()
+        n_cplx += (~real).sum()
+    assert n_real > 0 and (d == 1 or n_cplx > 0)
+
+
+def test_acoustic_matrix_is_symmetric():
+    """M(n) is symmetric to round-off (the d = 3 eigen bound uses this)."""
+    for d in (2, 3):
+        eq = Hyperelastic(material=granular(shear_modulus=1e6), gravity=(0.0,) * d, dim=d)
+        q = _random_states(eq, 16, seed=7)
+        n = tuple(np.ones(d) / np.sqrt(d))
+        M = np.array(eq.acoustic_matrix(q, n))
+        assert np.abs(M - np.swapaxes(M, 0, 1)).max() < 1e-12 * np.abs(M).max()
+
+
+# -- 1D --------------------------------------------------------------------------
+def test_1d_hyperelastic_reproduces_the_1d_solver():
+    """In 1D gamma_s = 0 identically: whatever Dalpha, the paper's Riemann problem gives the compaction-Euler
+    results to round-off, with the same number of steps and the same error against the exact solution."""
+    c = case_dict("riemann_1d")
+    c["grid"]["cells"] = [200]
+    c["time"].update(end=0.005, outputs=1)
+    ds1 = run(c)
+    g = _granular_case(threshold_drop=0.04, shear_scale=0.1)
+    g["grid"], g["time"] = c["grid"], c["time"]
+    dsg = run(g)
+    assert dsg.attrs["steps"] == ds1.attrs["steps"]
+    for k in ("density", "velocity", "pressure"):
+        a, b = ds1[k].values[-1], dsg[k].values[-1]
+        assert np.max(np.abs(a - b)) <= 1e-13 * np.max(np.abs(a)), k  # measured: 3e-16, 4e-14, 3e-14
+    assert dsg.attrs["l1_error_density"] == pytest.approx(ds1.attrs["l1_error_density"], rel=1e-10)
+    assert np.abs(dsg.distortion_volume_error.values).max() < 1e-13  # A carries rho/rho_0 exactly
+
+
+# -- 2D: periodic Riemann pairs along x and along the diagonal ------------------------------
+P, H_1D, T_END = 64, 0.15, 1.0e-3  # cells per axis, 1D spacing [m], end time [s]
+K1, K2 = P // 4, 3 * P // 4  # discontinuities at s = K1 h and K2 h (compacted in between)
+
+
+def _fraction(k):
+    """Compacted fraction of 1D cell k (centre (k+1) h): the cut cells are halves."""
+    return np.where((k >= K1) & (k <= K2 - 2), 1.0, 0.0) + 0.5 * ((k == K1 - 1) | (k == K2 - 1))
+
+
+def _pair_sim(model, direction, **material):
+    c = _granular_case(**material) if model == "granular" else case_dict("riemann_1d")
+    dx = H_1D if direction == "x" else H_1D * np.sqrt(2.0)
+    low = 0.5 * H_1D if direction == "x" else 0.0  # cell centres at s = (k + 1) h either way
+    c["grid"] = {"lower": [low, low], "upper": [low + P * dx] * 2, "cells": [P, P]}
+    c["boundary"] = {f: "periodic" for f in ("x_lower", "x_upper", "y_lower", "y_upper")}
+    c["time"].update(end=T_END, outputs=1)
+    c["output"] = {"exact": False}
+    sim = Simulation.from_case(c)
+    i, j = np.meshgrid(np.arange(P), np.arange(P), indexing="ij")
+    k = i if direction == "x" else (i + j) % P
+    ql, qr = (np.asarray(sim.eq.to_conserved(jnp.asarray([2700.0 * a, 0.0, 0.0])))[:, None, None] for a in (0.61, 0.59))
+    f = _fraction(k)[None]
+    q0 = jnp.asarray(f * ql + (1 - f) * qr)
+    sim.initial_state = lambda: q0
+    return sim
+
+
+def _reference_1d():
+    c = case_dict("riemann_1d")
+    c["grid"] = {"lower": [0.5 * H_1D], "upper": [0.5 * H_1D + P * H_1D], "cells": [P]}
+    c["boundary"] = {"x_lower": "periodic", "x_upper": "periodic"}
+    c["time"].update(end=T_END, outputs=1)
+    c["output"] = {"exact": False}
+    sim = Simulation.from_case(c)
+    k = np.arange(P)
+    ql, qr = (np.asarray(sim.eq.to_conserved(jnp.asarray([2700.0 * a, 0.0])))[:, None] for a in (0.61, 0.59))
+    f = _fraction(k)[None]
+    q0 = jnp.asarray(f * ql + (1 - f) * qr)
+    sim.initial_state = lambda: q0
+    return sim.run()
+
+
+def _exact_pair(t):
+    """Cell averages (16 sub-points per 1D cell) of the two Riemann problems, before they interact."""
+    m = HERTZ
+    s = (np.arange(P) + 1.0) * H_1D
+    xs = s[:, None] + H_1D * ((np.arange(16) + 0.5) / 16 - 0.5)[None]
+    loose, dense = (2700 * 0.59, 0.0), (2700 * 0.61, 0.0)
+    r1 = riemann_hertz.solve(m.k, m.critical_density, loose, dense).sample(xs.ravel(), t, x0=K1 * H_1D)[0]
+    r2 = riemann_hertz.solve(m.k, m.critical_density, dense, loose).sample(xs.ravel(), t, x0=K2 * H_1D)[0]
+    rho = np.where(xs.ravel() < 0.5 * (K1 + K2) * H_1D, r1, r2).reshape(xs.shape)
+    return rho.mean(axis=1)
+
+
+@pytest.fixture(scope="module")
+def pair_runs():
+    out = {"1d": _reference_1d(), "exact": _exact_pair(T_END)}
+    for direction in ("x", "diagonal"):
+        out[("granular", direction)] = _pair_sim("granular", direction, threshold_drop=0.0).run()
+        out[("hertz", direction)] = _pair_sim("hertz", direction).run()
+    return out
+
+
+def _along(ds, direction):
+    rho = ds.density.isel(time=-1).values
+    if direction == "x":
+        return rho[:, 0], rho - rho[:, :1]
+    i, j = np.meshgrid(np.arange(P), np.arange(P), indexing="ij")
+    k = (i + j) % P
+    prof = np.array([rho[k == kk].mean() for kk in range(P)])
+    return prof, rho - prof[k]
+
+
+@pytest.mark.parametrize("direction", ["x", "diagonal"])
+def test_2d_without_shear_dependence_is_compaction_euler(pair_runs, direction):
+    """Dalpha = 0, mu = 0: the 2D hyperelastic run equals the 2D compaction-Euler run to round-off
+    (same steps), stays one-dimensional, and matches the 1D solution within the measured tolerance."""
+    dh = pair_runs[("granular", direction)]
+    de = pair_runs[("hertz", direction)]
+    assert dh.attrs["steps"] == de.attrs["steps"]
+    for name in ("density", "velocity_x", "velocity_y"):
+        a, b = dh[name].values[-1], de[name].values[-1]
+        assert np.max(np.abs(a - b)) <= 1e-12 * max(np.max(np.abs(b)), 1.0), name
+    prof, spread = _along(dh, direction)
+    assert np.max(np.abs(spread)) < 1e-10  # constant across (kg/m3, against 1647)
+    ux, uy = dh.velocity_x.values[-1], dh.velocity_y.values[-1]
+    if direction == "x":
+        assert np.max(np.abs(uy)) < 1e-10
+    else:
+        assert np.max(np.abs(ux - uy)) < 1e-10  # velocity along the diagonal
+    exact = pair_runs["exact"]
+    rho1 = pair_runs["1d"].density.values[-1]
+    err1 = np.mean(np.abs(rho1 - exact))
+    err2 = np.mean(np.abs(prof - exact))
+    gap = np.mean(np.abs(prof - rho1))
+    # measured (P = 64, t = 1 ms): x: err2/err1 = 1.156, gap/err1 = 0.245; diagonal: 1.413, 0.449
+    ratio, gap_max = (1.3, 0.35) if direction == "x" else (1.6, 0.6)
+    assert err2 < ratio * err1, (err1, err2)
+    assert gap < gap_max * err1, (err1, gap)
+
+
+# -- curl A -------------------------------------------------------------------------
+def _curl_ratio(A, dx):
+    """``sum |D_x A_i1 - D_y A_i0| / sum (|D_x A| + |D_y A|)`` with periodic central differences."""
+    D = lambda f, ax, h: (np.roll(f, -1, ax) - np.roll(f, 1, ax)) / (2 * h)
+    curl = sum(np.abs(D(A[i][1], 0, dx) - D(A[i][0], 1, dx)).sum() for i in range(2))
+    grad = sum(np.abs(D(A[i][j], ax, dx)).sum() for i in range(2) for j in range(2) for ax in (0, 1))
+    return curl / grad
+
+
+def test_curl_of_the_distortion_drifts_at_truncation_level():
+    """Conservative form: curl A = 0 is not built in.  A compatible pulse (A = s0 (I - D Y), Y = grad psi,
+    with the same central differences D that measure the curl, so curl_h A = 0 to round-off at t = 0)
+    radiates waves; the drift of curl_h A is measured relative to |grad_h A|."""
+    sim = _pair_sim("granular", "x", threshold_drop=0.04)
+    eq = sim.eq
+    X = sim.grid.mesh()
+    L = P * H_1D
+    c0, w, eps = 0.5 * H_1D + 0.5 * L, 8 * H_1D, 0.003
+    r2 = (X[0] - c0) ** 2 + (X[1] - c0) ** 2
+    psi_g = [-2 * eps * (X[a] - c0) * np.exp(-r2 / w**2) for a in range(2)]  # grad psi, psi = eps w^2 exp(-r^2/w^2)
+    D = lambda f, ax: (np.roll(f, -1, ax) - np.roll(f, 1, ax)) / (2 * H_1D)
+    s0 = np.sqrt(0.62 / 0.6)
+    A = [[s0 * ((i == j) - D(psi_g[i], j)) for j in range(2)] for i in range(2)]
+    det = A[0][0] * A[1][1] - A[0][1] * A[1][0]
+    rho = eq.reference_density * det
+    w0 = np.stack([rho, 0 * rho, 0 * rho, A[0][0], A[0][1], A[1][0], A[1][1]])
+    q0 = eq.to_conserved(jnp.asarray(w0))
+    assert _curl_ratio(A, H_1D) < 1e-12  # round-off
+    from hertzflow.numerics.loop import advance
+    from hertzflow.simulation import _fields
+
+    dx = tuple(jnp.asarray(v, jnp.float64) for v in sim.grid.dx)  # as Simulation.run: the compiled loop is reused
+    qT, t, n, status = advance(sim.scheme, eq, sim.faces, q0, 0.0, T_END, 10000, dx, 1e-12 * T_END)
+    assert int(status) == 1
+    f = _fields(eq, qT)
+    AT = [[np.asarray(qT[eq.a_index(i, j)]) for j in range(2)] for i in range(2)]
+    drift = _curl_ratio(AT, H_1D)
+    # measured 0.0136 (P = 64, w = 8 cells, t = 1 ms); 0.027 at P = 32, 0.0059 at P = 128 (docs/hyperelastic.md)
+    assert drift < 0.02
+    assert drift > 1e-6  # it does drift: the conservative form does not preserve the discrete curl
+    assert float(f["non_hyperbolic"].max()) == 0.0  # small shear: hyperbolic everywhere
+    assert float(f["shear_strain"].max()) < 0.05
+    assert np.abs(np.asarray(f["distortion_volume_error"])).max() < 1e-4  # measured 2.3e-5: det A vs rho
+
+
+# -- hyperbolicity --------------------------------------------------------------------
+def test_hyperbolicity_is_lost_past_the_stress_ratio_peak():
+    """Real spectrum at zero shear (and up to the peak of |tau|/p), complex past it, for every compaction:
+    the softening branch is where the system stops being hyperbolic (model.md)."""
+    m = granular()
+    alphas = [0.61, 0.65]
+    shears = np.array([0.0, 0.02, 0.05, 0.068, 0.0715, 0.0730, 0.09, 0.15, 0.3])
+    res = H.hyperbolicity_map(m, alphas, shears)
+    assert res.hyperbolic[:, :5].all()  # up to gamma = 0.0715 < peak 0.07220
+    assert not res.hyperbolic[:, 5:].any()  # from gamma = 0.0730 on
+    assert res.imag_ratio[:, 0].max() == 0.0
+    np.testing.assert_allclose(res.first_loss(), 0.0730)
+    # the per-cell diagnostic agrees on the same states (its own sampled directions)
+    eq = Hyperelastic(material=m, gravity=(0.0, 0.0), dim=2)
+    q = np.stack([H.simple_shear_state(eq, a, g) for a in alphas for g in shears], axis=1)
+    flag = np.asarray(H.non_hyperbolic(eq, jnp.asarray(q))).reshape(len(alphas), len(shears))
+    np.testing.assert_array_equal(flag, ~res.hyperbolic)
+    assert float(H.non_hyperbolic_fraction(eq, jnp.asarray(q))) == pytest.approx(4 / 9)
+    # no shear dependence: hyperbolic (shear waves of zero speed) at every shear
+    res0 = H.hyperbolicity_map(granular(threshold_drop=0.0, shear_modulus=1e6), [0.62], shears)
+    assert res0.hyperbolic.all()
+
+
+# -- mirror (wall boundaries) ------------------------------------------------------------
+def test_mirror_flips_normal_velocity_and_mixed_distortion_components():
+    eq = Hyperelastic(material=granular(shear_modulus=1e6), gravity=(0.0,) * 3, dim=3)
+    q = _random_states(eq, 8, seed=11)
+    w = eq.to_primitive(q)
+    for axis in range(3):
+        R = np.eye(3)
+        R[axis, axis] = -1.0
+        wm = eq.mirror(w, axis)
+        np.testing.assert_array_equal(eq.mirror(wm, axis), w)
+        A = np.asarray(w[4:]).reshape(3, 3, -1)
+        Am = np.asarray(wm[4:]).reshape(3, 3, -1)
+        np.testing.assert_allclose(Am, np.einsum("ij,jkn,kl->iln", R, A, R), rtol=0, atol=0)
+        np.testing.assert_allclose(wm[1:4], R @ np.asarray(w[1:4]))
+        # the stress of the mirror image is the mirrored stress
+        s = np.array(eq.stress(q))
+        sm = np.array(eq.stress(eq.to_conserved(wm)))
+        np.testing.assert_allclose(sm, np.einsum("ij,jkn,kl->iln", R, s, R), rtol=1e-12, atol=1e-6)
+
+
+def test_wall_ghosts_mirror_the_distortion_when_hooked():
+    import inspect
+
+    from hertzflow.numerics import boundaries as B
+
+    if "mirror" not in inspect.getsource(B.ImposedVelocity.ghosts):
+        pytest.skip("boundaries.ImposedVelocity.ghosts does not call eq.mirror yet (hook pending)")
+    eq = Hyperelastic(material=granular(), gravity=(0.0, 0.0), dim=2)
+    w = eq.to_primitive(_random_states(eq, 6, seed=5).reshape(7, 6, 1))
+    g = B.Wall().ghosts(eq, w, 0, 0, 0.0, 2)
+    np.testing.assert_allclose(g, eq.mirror(jnp.flip(w[:, :2], axis=1), 0))
+
+
+def test_wall_is_the_mirror_of_the_full_domain_when_hooked():
+    """A shear and compression pulse reflected by a wall at x = 0 equals, to round-off, the full-domain run
+    of the mirror-symmetric data (u_x odd, u_y even, A_xy and A_yx odd).  Measured with the hook: 4e-15
+    (density) and 2e-13 (stress_xy) relative; without it the shear stress is wrong by O(1)."""
+    import inspect
+
+    from hertzflow.numerics import boundaries as B
+
+    if "mirror" not in inspect.getsource(B.ImposedVelocity.ghosts):
+        pytest.skip("boundaries.ImposedVelocity.ghosts does not call eq.mirror yet (hook pending)")
+    out = {}
+    for name, lower, cells, xl in (("full", -5.0, 100, "transmissive"), ("half", 0.0, 50, "wall")):
+        c = _granular_case(threshold_drop=0.04, shear_scale=0.1)
+        c["grid"] = {"lower": [lower, 0.0], "upper": [5.0, 0.2], "cells": [cells, 4]}
+        c["time"].update(end=0.004, outputs=1)
+        c["boundary"] = {"x_lower": xl, "x_upper": "transmissive", "y_lower": "periodic", "y_upper": "periodic"}
+        c["initial"] = {"type": "uniform", "state": {"volume_fraction": 0.62}}
+        c["output"] = {"exact": False}
+        sim = Simulation.from_case(c)
+        x = sim.grid.mesh()[0]
+        w = np.asarray(sim.eq.to_primitive(sim.initial_state())).copy()
+        bump = lambda x0: np.exp(-(((x - x0) / 0.5) ** 2))
+        w[1] = 5.0 * (bump(2.0) - bump(-2.0))
+        w[2] = 40.0 * (bump(2.0) + bump(-2.0))
+        q0 = sim.eq.to_conserved(jnp.asarray(w))
+        sim.initial_state = lambda q0=q0: q0
+        out[name] = sim.run()
+    assert out["full"].attrs["steps"] == out["half"].attrs["steps"]
+    for k in ("density", "velocity_x", "velocity_y", "stress_xy", "shear_strain"):
+        a = out["full"][k].isel(time=-1).values[50:]
+        b = out["half"][k].isel(time=-1).values
+        tol = 1e-9 if k == "shear_strain" else 1e-11 * np.abs(a).max()  # gamma_s = sqrt(round-off) near 0
+        assert np.abs(a - b).max() <= tol, k
