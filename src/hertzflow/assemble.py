@@ -57,7 +57,9 @@ def build_equations(cfg: C.CaseConfig):
 
 def build_scheme(cfg: C.CaseConfig) -> Scheme:
     n = cfg.numerics
-    return Scheme(reconstruction=n.reconstruction, limiter=n.limiter, flux=n.flux, cfl=float(cfg.time.cfl))
+    return Scheme(
+        reconstruction=n.reconstruction, limiter=n.limiter, flux=n.flux, cfl=float(cfg.time.cfl), positivity=n.positivity
+    )
 
 
 def _signal(face) -> Signal:

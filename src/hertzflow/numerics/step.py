@@ -17,6 +17,7 @@ import jax.numpy as jnp
 
 from ..grid import GHOSTS
 from .boundaries import pad
+from . import positivity as _positivity
 from .fluxes import FLUXES
 from .reconstruction import LIMITERS
 
@@ -29,6 +30,8 @@ class Scheme:
     limiter: str = "minmod"
     flux: str = "rusanov"
     cfl: float = 0.8
+    #: Zhang-Shu scaling + a posteriori first-order fallback (``numerics.positivity``)
+    positivity: bool = False
 
 
 def _sl(x, axis, start, stop):
@@ -50,6 +53,9 @@ def flux_divergence(scheme, eq, faces, q, t, dt, dx):
     half-step cell state (second order in time), or ``q`` for Godunov.
     """
     w = pad(eq, faces, eq.to_primitive(q), t, GHOSTS)
+    if scheme.positivity:
+        kinds = tuple((getattr(lo, "kind", None), getattr(hi, "kind", None)) for lo, hi in faces)
+        return _divergence(scheme, eq, w, dt, dx, q=q, kinds=kinds)
     return _divergence(scheme, eq, w, dt, dx)
 
 
@@ -58,7 +64,20 @@ def flux_divergence_padded(scheme, eq, qp, dt, dx):
     return _divergence(scheme, eq, eq.to_primitive(qp), dt, dx)
 
 
-def _divergence(scheme, eq, w, dt, dx):
+def _face_divergence(eq, numflux, minus, plus, dx):
+    """``-sum_a dF_a/dx_a`` over the interior from evolved face states on region R."""
+    dim = eq.dim
+    rhs = 0.0
+    for a in range(dim):
+        m = _crop(minus[a], dim, a, 1, 1)
+        p = _crop(plus[a], dim, a, 1, 1)
+        n_r = m.shape[a + 1]  # = n + 2
+        f = numflux(eq, _sl(p, a, 0, n_r - 1), _sl(m, a, 1, n_r), a)  # n + 1 faces
+        rhs = rhs - (_sl(f, a, 1, f.shape[a + 1]) - _sl(f, a, 0, f.shape[a + 1] - 1)) / dx[a]
+    return rhs
+
+
+def _divergence(scheme, eq, w, dt, dx, q=None, kinds=None):
     dim = eq.dim
     ng = GHOSTS
     n_pad = w.shape[1:]
@@ -74,7 +93,7 @@ def _divergence(scheme, eq, w, dt, dx):
             qr = _sl(qa, a, 1, qa.shape[a + 1])
             f = numflux(eq, ql, qr, a)
             rhs = rhs - (_sl(f, a, 1, f.shape[a + 1]) - _sl(f, a, 0, f.shape[a + 1] - 1)) / dx[a]
-        return rhs, q
+        return rhs, eq.to_conserved(_crop(w, dim, -1, ng, ng)) if eq.gravity_on else None
 
     limiter = LIMITERS[scheme.limiter]
     # Region R: padded indices 1 .. N-2 on every axis (one ghost layer each side).
@@ -87,6 +106,8 @@ def _divergence(scheme, eq, w, dt, dx):
         back = _sl(wa, a, 1, n_pad[a] - 1) - _sl(wa, a, 0, n_pad[a] - 2)
         fwd = _sl(wa, a, 2, n_pad[a]) - _sl(wa, a, 1, n_pad[a] - 1)
         half = 0.5 * limiter(back, fwd)
+        if scheme.positivity:
+            half = _positivity.scale_slopes(eq, wc, half)
         minus.append(eq.to_conserved(wc - half))
         plus.append(eq.to_conserved(wc + half))
     pred = 0.0
@@ -94,13 +115,14 @@ def _divergence(scheme, eq, w, dt, dx):
         pred = pred - (0.5 * dt / dx[a]) * (eq.flux(plus[a], a) - eq.flux(minus[a], a))
     if eq.gravity_on:
         pred = pred + 0.5 * dt * eq.source(eq.to_conserved(wc))
-    rhs = 0.0
-    for a in range(dim):
-        m = _crop(minus[a] + pred, dim, a, 1, 1)
-        p = _crop(plus[a] + pred, dim, a, 1, 1)
-        n_r = m.shape[a + 1]  # = n + 2
-        f = numflux(eq, _sl(p, a, 0, n_r - 1), _sl(m, a, 1, n_r), a)  # n + 1 faces
-        rhs = rhs - (_sl(f, a, 1, f.shape[a + 1]) - _sl(f, a, 0, f.shape[a + 1] - 1)) / dx[a]
+    if scheme.positivity:
+        if q is None:  # a pre-padded state: take the interior from w
+            q = eq.to_conserved(_crop(w, dim, -1, ng, ng))
+        return _positivity.divergence(
+            eq, q, wc, minus, plus, pred, dt, dx,
+            lambda m, p: _face_divergence(eq, numflux, m, p, dx), kinds or ((None, None),) * dim,
+        )
+    rhs = _face_divergence(eq, numflux, [m + pred for m in minus], [p + pred for p in plus], dx)
     q_half = None
     if eq.gravity_on:
         q_half = eq.to_conserved(wc) + pred
