@@ -208,3 +208,20 @@ def test_2d_conservation_periodic_and_walls(energy):
         if energy == "full":
             E = (ds.density * (ds.internal_energy + 0.5 * (ds.velocity_x**2 + ds.velocity_y**2))).sum(("x", "y")).values
             np.testing.assert_allclose(E, E[0], rtol=1e-12)
+
+
+def test_walls_hold_mass_under_gravity():
+    """Ghost cells of a wall feel mirrored gravity in the predictor: no mass crosses the
+    floor (without the mirroring, rho g dt/2 per step leaked: 2.5e-2 of the mass in a
+    falling-grains run)."""
+    c = case_dict("riemann_1d")
+    c["grid"] = {"lower": [0.0], "upper": [2.0], "cells": [100]}
+    c["time"].update(end=0.01, outputs=2)
+    c["physics"] = {"gravity": [-9.81]}
+    c["boundary"] = {"x_lower": "wall", "x_upper": "wall"}
+    c["initial"] = {"type": "uniform", "state": {"volume_fraction": 0.61}}
+    ds = run(c)
+    mass = ds.density.sum("x").values
+    np.testing.assert_allclose(mass, mass[0], rtol=1e-13)
+    # a compacted layer starting uniform settles: velocities stay small against sqrt(g H)
+    assert float(np.abs(ds.velocity).max()) < 0.1 * np.sqrt(9.81 * 2.0)

@@ -168,7 +168,8 @@ class CompactionEuler:
     def admissible(self, q):
         """True where the state is physical: rho > 0, alpha <= 1 for grains,
         non-negative thermal energy ``e - e_c`` in the full variant (a relative
-        round-off allowance keeps cold states, ``e = e_c``, admissible)."""
+        round-off allowance, on the scale of the internal and kinetic energies,
+        keeps cold states, ``e = e_c``, admissible, moving loose grains too)."""
         rho = q[0]
         ok = rho > 0.0
         if hasattr(self.material, "critical_volume_fraction"):
@@ -176,5 +177,6 @@ class CompactionEuler:
         if self.full:
             e = self._internal_energy(q)
             ec = thermo.cold_energy(self.material, rho)
-            ok = ok & (e - ec >= -1.0e-9 * (jnp.abs(ec) + jnp.abs(e)))
+            kinetic = 0.5 * sum(q[1 + a] * q[1 + a] for a in range(self.dim)) * thermo.specific_volume(rho) ** 2
+            ok = ok & (e - ec >= -1.0e-9 * (jnp.abs(ec) + jnp.abs(e) + kinetic))
         return ok

@@ -45,7 +45,8 @@ def cold_pressure_and_stiffness(material, rho):
     """``(p_c, dp_c/drho)``: the barotropic pressure and squared sound speed."""
     v = specific_volume(rho)
     minus_p, d2e = _jvp1(lambda s: _jvp1(material.cold_energy, s)[1], v)
-    return -minus_p, v * v * d2e
+    # where(d2e == 0): a near-vacuum state (v*v overflows) without contact stays at c = 0, not NaN
+    return -minus_p, jnp.where(d2e == 0.0, 0.0, v * v * d2e)
 
 
 def pressure(material, rho, e):
@@ -67,7 +68,7 @@ def sound_speed_squared(material, rho, e):
     pc = -de
     p = pc + g * rho * (e - ec)
     # d/drho = -v^2 d/dv at fixed e:  dp_c/drho = v^2 e_c'',  d(e_c)/drho = -v^2 e_c' = p_c v^2
-    dp_drho = v * v * d2e + g * (e - ec) - g * rho * (pc * v * v)
+    dp_drho = jnp.where(d2e == 0.0, 0.0, v * v * d2e) + g * (e - ec) - g * rho * jnp.where(pc == 0.0, 0.0, pc * v * v)
     dp_de = g * rho
     return p, dp_drho + p * v * v * dp_de
 

@@ -53,6 +53,7 @@ def advance(scheme, eq, faces, q, t, t_stop, max_steps, dx, dt_min, probes=None,
         q_new = step(scheme, eq, faces, q, t, dt.astype(dtype), dx)
         ok = _check(eq, q_new)
         t_new = jnp.where(last, t_stop, t + dt)
+        ok = ok & ~jnp.isnan(rate)  # a NaN signal speed must stop the run, not lift the CFL limit
         status = jnp.where(
             ~ok, NONPHYSICAL, jnp.where((~last) & (dt < dt_min), DT_COLLAPSE, jnp.where(last, DONE, RUNNING))
         )

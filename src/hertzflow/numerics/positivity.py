@@ -118,7 +118,6 @@ cell's own density or thermal energy.  Written for ``CompactionEuler``.
 """
 from __future__ import annotations
 
-import dataclasses
 
 import jax
 import jax.numpy as jnp
@@ -126,8 +125,6 @@ import jax.numpy as jnp
 from ..materials import thermo
 
 FLOOR = 1.0e-13
-#: boundaries whose ghost cells mirror the interior (normal velocity reversed)
-_MIRRORS = ("wall", "velocity")
 #: local first-order sweeps before the whole step is redone first order
 MAX_SWEEPS = 4
 #: vacuum level, relative to the largest density: a cell that would fall below it
@@ -269,26 +266,6 @@ def _interior(x, dim):
     return x
 
 
-def _mirror_gravity(eq, qc, pred, dt, kinds):
-    """Ghost cells of a wall or piston mirror the interior, so they must feel mirrored
-    gravity too: else both face states of the wall face fall with ``dt g / 2`` after the
-    predictor and mass crosses the wall (``rho g dt / 2`` per unit area and time)."""
-    dim = eq.dim
-    for a, sides in enumerate(kinds):
-        flipped = dataclasses.replace(eq, gravity=tuple(-g if b == a else g for b, g in enumerate(eq.gravity)))
-        n = qc.shape[a + 1]
-        for side, kind in enumerate(sides):
-            if kind not in _MIRRORS:
-                continue
-            lo, hi = (0, 1) if side == 0 else (n - 1, n)
-            g = jax.lax.slice_in_dim(qc, lo, hi, axis=a + 1)
-            fix = 0.5 * dt * (flipped.source(g) - eq.source(g))
-            pred = jax.lax.dynamic_update_slice_in_dim(
-                pred, jax.lax.slice_in_dim(pred, lo, hi, axis=a + 1) + fix, lo, axis=a + 1
-            )
-    return pred
-
-
 def divergence(eq, q, wc, minus, plus, pred, dt, dx, face_rhs, kinds):
     """``(rhs, q_half)`` of the positivity-limited MUSCL-Hancock step.
 
@@ -304,8 +281,7 @@ def divergence(eq, q, wc, minus, plus, pred, dt, dx, face_rhs, kinds):
     fl = _floor(q.dtype)
     periodic = tuple(lo == "periodic" for lo, _ in kinds)
     qc = eq.to_conserved(wc)
-    if eq.gravity_on:
-        pred = _mirror_gravity(eq, qc, pred, dt, kinds)
+    # (wall ghost cells already carry mirrored gravity: numerics.step.mirror_gravity)
     evolved, ok_r, qh_r = _scale_evolved(
         eq, qc, qc + pred, [m + pred for m in minus] + [p + pred for p in plus], minus + plus
     )

@@ -53,10 +53,8 @@ def flux_divergence(scheme, eq, faces, q, t, dt, dx):
     half-step cell state (second order in time), or ``q`` for Godunov.
     """
     w = pad(eq, faces, eq.to_primitive(q), t, GHOSTS)
-    if scheme.positivity:
-        kinds = tuple((getattr(lo, "kind", None), getattr(hi, "kind", None)) for lo, hi in faces)
-        return _divergence(scheme, eq, w, dt, dx, q=q, kinds=kinds)
-    return _divergence(scheme, eq, w, dt, dx)
+    kinds = tuple((getattr(lo, "kind", None), getattr(hi, "kind", None)) for lo, hi in faces)
+    return _divergence(scheme, eq, w, dt, dx, q=q, kinds=kinds)
 
 
 def flux_divergence_padded(scheme, eq, qp, dt, dx):
@@ -115,6 +113,8 @@ def _divergence(scheme, eq, w, dt, dx, q=None, kinds=None):
         pred = pred - (0.5 * dt / dx[a]) * (eq.flux(plus[a], a) - eq.flux(minus[a], a))
     if eq.gravity_on:
         pred = pred + 0.5 * dt * eq.source(eq.to_conserved(wc))
+        if kinds:
+            pred = mirror_gravity(eq, eq.to_conserved(wc), pred, dt, kinds)
     if scheme.positivity:
         if q is None:  # a pre-padded state: take the interior from w
             q = eq.to_conserved(_crop(w, dim, -1, ng, ng))
@@ -131,6 +131,30 @@ def _divergence(scheme, eq, w, dt, dx, q=None, kinds=None):
     return rhs, q_half
 
 
+#: boundaries whose ghost cells mirror the interior (normal velocity reversed)
+MIRRORING = ("wall", "velocity")
+
+
+def mirror_gravity(eq, qc, pred, dt, kinds):
+    """Ghost cells of a wall or piston mirror the interior, so they must feel mirrored
+    gravity too: else both face states of the wall face fall with ``dt g / 2`` after the
+    predictor and mass crosses the wall (``rho g dt / 2`` per unit area and time;
+    measured 2.5e-2 of the mass in a run of grains falling onto a floor)."""
+    for a, sides in enumerate(kinds):
+        flipped = dataclasses.replace(eq, gravity=tuple(-g if b == a else g for b, g in enumerate(eq.gravity)))
+        n = qc.shape[a + 1]
+        for side, kind in enumerate(sides):
+            if kind not in MIRRORING:
+                continue
+            lo, hi = (0, 1) if side == 0 else (n - 1, n)
+            g = jax.lax.slice_in_dim(qc, lo, hi, axis=a + 1)
+            fix = 0.5 * dt * (flipped.source(g) - eq.source(g))
+            pred = jax.lax.dynamic_update_slice_in_dim(
+                pred, jax.lax.slice_in_dim(pred, lo, hi, axis=a + 1) + fix, lo, axis=a + 1
+            )
+    return pred
+
+
 def step(scheme, eq, faces, q, t, dt, dx):
     """Advance ``q`` (interior cells, variables first) from ``t`` to ``t + dt``."""
     rhs, q_half = flux_divergence(scheme, eq, faces, q, t, dt, dx)
@@ -141,8 +165,10 @@ def step(scheme, eq, faces, q, t, dt, dx):
 
 
 def stable_dt(scheme, eq, q, dx):
-    """CFL step for the unsplit scheme: ``cfl / sum_a (max|s_a| / dx_a)``."""
+    """CFL step for the unsplit scheme: ``cfl / sum_a (max|s_a| / dx_a + sqrt(|g_a| / 2 dx_a))``."""
     rate = 0.0
     for a in range(eq.dim):
         rate = rate + jnp.max(eq.max_speed(q, a)) / dx[a]
+        if eq.gravity_on:  # a grain at rest falls one cell in sqrt(2 dx / g): pressureless gas at rest
+            rate = rate + jnp.sqrt(jnp.abs(eq.gravity[a]) / (2.0 * dx[a]))
     return scheme.cfl / rate, rate
