@@ -54,10 +54,12 @@ def test_sigkill_then_restart_is_bit_for_bit(tmp_path):
         with xr.open_dataset(ref_dir / "riemann_1d.nc") as ref:
             np.testing.assert_array_equal(part.time.values, ref.time.values[:n_part])
             np.testing.assert_array_equal(part.density.values, ref.density.values[:n_part])
-    assert not [p for p in cut_dir.iterdir() if p.name.startswith(".")], "temporary files left behind"
+    # a kill during a write can leave only a hidden temporary file beside the intact one
+    assert all(p.name.startswith(".riemann_1d") for p in cut_dir.iterdir() if p.name.startswith("."))
 
     restart = ["run", CASE, "--restart", str(cut_dir), "-q", "--no-figures"] + sum([["--set", s] for s in SETS], [])
     assert cli.main(restart) == 0
+    assert not [p for p in cut_dir.iterdir() if p.name.startswith(".")], "temporary files not cleaned"
     with xr.open_dataset(nc) as got, xr.open_dataset(ref_dir / "riemann_1d.nc") as ref:
         assert got.sizes["time"] == ref.sizes["time"] == 41
         for name in ref.data_vars:

@@ -112,6 +112,10 @@ class Simulation:
             "source": "hertzflow " + __version__,
         }
         out_dir = Path(output) if output is not None and is_writer() else None
+        if out_dir is not None:
+            from .io.atomic import remove_stale
+
+            remove_stale(out_dir, cfg.name)  # what a killed run may have left half-written
         path = out_dir / f"{cfg.name}.nc" if out_dir is not None else None
         checkpoints = out_dir is not None and cfg.output.checkpoints
         snapshots = []  # in memory when not writing to disk

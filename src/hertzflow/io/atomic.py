@@ -43,3 +43,21 @@ def _fsync_dir(directory):
         os.fsync(fd)
     finally:
         os.close(fd)
+
+
+def remove_stale(directory, name):
+    """Remove temporary files a killed run of ``name`` left in ``directory``.
+
+    They are hidden (``.<name>...tmp`` or ``.<name>_NNNNN.<pid>`` for the VTK
+    series) and never the real files, which a kill leaves complete.
+    """
+    directory = Path(directory)
+    if not directory.is_dir():
+        return []
+    gone = []
+    for folder in (directory, directory / f"{name}_vtk"):
+        if folder.is_dir():
+            for p in folder.glob(f".{name}*"):
+                p.unlink(missing_ok=True)
+                gone.append(p)
+    return gone
