@@ -125,7 +125,11 @@ def main(argv=None):
     for case in args.cases:
         for n in args.sizes or DEFAULT_SIZES[case]:
             for prec in args.precision:
-                cups, comp, sim = bench_hertzflow(case, n, args.steps, prec, args.devices)
+                try:
+                    cups, comp, sim = bench_hertzflow(case, n, args.steps, prec, args.devices)
+                except RuntimeError as err:  # a configuration that cannot run: say so, go on
+                    print(f"{'hertzflow (JAX)':22s} {case:14s} {n:>11} {prec:>9s} {args.devices:7d}  failed: {err}")
+                    continue
                 rows.append(dict(code="hertzflow", case=case, cells=sim.grid.size, shape=list(sim.grid.cells),
                                  precision=prec, devices=args.devices, cell_updates_per_second=cups,
                                  compile_seconds=comp))

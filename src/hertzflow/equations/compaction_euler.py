@@ -178,5 +178,6 @@ class CompactionEuler:
             e = self._internal_energy(q)
             ec = thermo.cold_energy(self.material, rho)
             kinetic = 0.5 * sum(q[1 + a] * q[1 + a] for a in range(self.dim)) * thermo.specific_volume(rho) ** 2
-            ok = ok & (e - ec >= -1.0e-9 * (jnp.abs(ec) + jnp.abs(e) + kinetic))
+            tol = 1.0e-9 if rho.dtype == jnp.float64 else 1.0e-4  # round-off of e - e_c in float32
+            ok = ok & (e - ec >= -tol * (jnp.abs(ec) + jnp.abs(e) + kinetic))
         return ok
