@@ -18,7 +18,7 @@ import xarray as xr
 from . import __version__
 from . import assemble
 from .io.config import CaseConfig, CaseError, load_case
-from .numerics.loop import DONE, DT_COLLAPSE, NONPHYSICAL, advance
+from .numerics.loop import DT_COLLAPSE, NONPHYSICAL, advance
 from .materials import thermo
 from .parallel import is_writer, to_host
 from .pytree import cast_floats

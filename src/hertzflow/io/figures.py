@@ -11,7 +11,14 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+
+def save_figure(fig, path) -> Path:
+    """Lay out, write at 130 dpi, close; returns the path."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return Path(path)
+
 
 _LABELS = {
     "density": r"$\rho$ [kg/m$^3$]",
@@ -41,10 +48,7 @@ def profiles_1d(ds, path, time_index=-1):
     title = ds.attrs.get("case_name", "")
     errs = [f"{k} {ds.attrs[f'l1_error_{k}']:.2e}" for k in names if f"l1_error_{k}" in ds.attrs]
     fig.suptitle(f"{title}: t = {t:.4g} s" + (f"   (L1 rel. error: {', '.join(errs)})" if errs else ""), fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)
 
 
 def xt_map(ds, path, name="density"):
@@ -55,10 +59,7 @@ def xt_map(ds, path, name="density"):
     ax.set_xlabel("x [m]")
     ax.set_ylabel("t [ms]")
     ax.set_title(f"{ds.attrs.get('case_name', '')}: {name}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)
 
 
 def probes(ds, path):
@@ -77,10 +78,7 @@ def probes(ds, path):
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.suptitle(f"{ds.attrs.get('case_name', '')}: probes (every time step)", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)
 
 
 def case_figures(ds, directory) -> list[Path]:

@@ -53,6 +53,7 @@ from ..io.config import (
     validate,
 )
 from . import register_study, write_study_outputs
+from ..io.figures import save_figure
 
 __all__ = ["ChainConfig", "load", "compute", "run", "measure", "format_summary", "write_outputs"]
 
@@ -397,10 +398,7 @@ def figure(ds, path):
         f"rho {a['plateau_density_chain'] / a['plateau_density_continuum'] - 1:+.2%}",
         fontsize=8.5,
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)
 
 
 def write_outputs(ds, output_dir) -> list[Path]:

@@ -69,6 +69,7 @@ from ..io.config import (
     read_case,
 )
 from . import register_study, write_study_outputs
+from ..io.figures import save_figure
 
 __all__ = ["WaveSpeedStudy", "load", "compute", "run", "write_outputs", "format_table"]
 
@@ -521,10 +522,7 @@ def figure(ds, path, cfg: WaveSpeedStudy | None = None):
     a2.grid(alpha=0.3, which="both")
     a2.legend(fontsize=7.5)
     fig.suptitle(f"{ds.attrs['case_name']}: continuum vs Hertz bead chain", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)
 
 
 def write_outputs(ds, output_dir) -> list[Path]:
