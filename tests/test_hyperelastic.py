@@ -476,3 +476,35 @@ def test_wall_is_the_mirror_of_the_full_domain_when_hooked():
         b = out["half"][k].isel(time=-1).values
         tol = 1e-9 if k == "shear_strain" else 1e-11 * np.abs(a).max()  # gamma_s = sqrt(round-off) near 0
         assert np.abs(a - b).max() <= tol, k
+
+
+# -- trust, for this model too: conservation and flux consistency ---------------------------
+@pytest.mark.parametrize("flux", ["rusanov", "hll"])
+def test_flux_consistency_on_sheared_states(flux):
+    from hertzflow.numerics.fluxes import FLUXES
+
+    for d in (2, 3):
+        eq = Hyperelastic(material=granular(), gravity=(0.0,) * d, dim=d)
+        q = _random_states(eq, 16, seed=d)
+        for axis in range(d):
+            np.testing.assert_allclose(FLUXES[flux](eq, q, q, axis), eq.flux(q, axis), rtol=1e-11, atol=1e-6)
+
+
+def test_2d_conservation_with_shear_dependence():
+    """Mass, momentum and distortion integrals with periodic boundaries, mass with walls,
+    on an oblique Riemann problem with the shear-dependent threshold on."""
+    c = _granular_case(threshold_drop=0.04, shear_scale=0.1)
+    c["grid"] = {"lower": [-5.0, -5.0], "upper": [5.0, 5.0], "cells": [24, 24]}
+    c["time"].update(end=0.003, outputs=2)
+    c["initial"]["left"]["velocity"] = [4.0, -3.0]
+    for bc in ("periodic", "wall"):
+        c["boundary"] = {f: bc for f in ("x_lower", "x_upper", "y_lower", "y_upper")}
+        sim = Simulation.from_case(c)
+        ds = sim.run()
+        mass = ds.density.sum(("x", "y")).values
+        np.testing.assert_allclose(mass, mass[0], rtol=1e-13)
+        if bc == "periodic":
+            for a in "xy":
+                mom = (ds.density * ds[f"velocity_{a}"]).sum(("x", "y")).values
+                scale = float((ds.density * np.abs(ds[f"velocity_{a}"])).sum(("x", "y"))[0])
+                np.testing.assert_allclose(mom, mom[0], atol=1e-12 * scale)

@@ -225,3 +225,19 @@ def test_walls_hold_mass_under_gravity():
     np.testing.assert_allclose(mass, mass[0], rtol=1e-13)
     # a compacted layer starting uniform settles: velocities stay small against sqrt(g H)
     assert float(np.abs(ds.velocity).max()) < 0.1 * np.sqrt(9.81 * 2.0)
+
+
+def test_3d_conservation_periodic():
+    c = case_dict("riemann_1d")
+    c["grid"] = {"lower": [-5.0, -5.0, -5.0], "upper": [5.0, 5.0, 5.0], "cells": [10, 10, 10]}
+    c["time"].update(end=0.003, outputs=1)
+    c["initial"]["left"]["velocity"] = [4.0, -3.0, 2.0]
+    c["boundary"] = {f"{a}_{s}": "periodic" for a in "xyz" for s in ("lower", "upper")}
+    ds = run(c)
+    dims = ("x", "y", "z")
+    mass = ds.density.sum(dims).values
+    np.testing.assert_allclose(mass, mass[0], rtol=1e-13)
+    for a in "xyz":
+        mom = (ds.density * ds[f"velocity_{a}"]).sum(dims).values
+        scale = float((ds.density * np.abs(ds[f"velocity_{a}"])).sum(dims)[0])
+        np.testing.assert_allclose(mom, mom[0], atol=1e-12 * scale)
