@@ -8,7 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from conftest import case_dict
+from conftest import EXAMPLES as EXAMPLES_DIR, case_dict
 from hertzflow.analysis import hyperbolicity as H
 from hertzflow.equations.hyperelastic import Hyperelastic
 from hertzflow.exact import riemann_hertz
@@ -508,3 +508,18 @@ def test_2d_conservation_with_shear_dependence():
                 mom = (ds.density * ds[f"velocity_{a}"]).sum(("x", "y")).values
                 scale = float((ds.density * np.abs(ds[f"velocity_{a}"])).sum(("x", "y"))[0])
                 np.testing.assert_allclose(mom, mom[0], atol=1e-12 * scale)
+
+
+def test_hyperbolicity_command(tmp_path, capsys):
+    from hertzflow import cli
+
+    case = str(EXAMPLES_DIR / "riemann_1d.toml")
+    sets = ["--set", 'material.model="granular"', "--set", "material.threshold_drop=0.04",
+            "--set", "material.shear_scale=0.1"]
+    code = cli.main(["hyperbolicity", case, *sets, "--alphas", "0.61", "0.7", "3", "--shears", "0.0", "0.1", "11",
+                     "-o", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert code == 0 and (tmp_path / "riemann_1d_hyperbolicity.png").exists()
+    losses = [float(line.split()[1]) for line in out.splitlines()[1:4]]
+    assert losses == [0.08, 0.08, 0.08]  # first sampled shear past the peak at 0.0722
+    assert cli.main(["hyperbolicity", case, "-o", str(tmp_path)]) == 2  # a hertz material has no shear

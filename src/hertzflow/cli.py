@@ -44,6 +44,14 @@ def _parser():
     c.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE")
     c.add_argument("--output", "-o", default="results")
 
+    h = sub.add_parser("hyperbolicity", help="map where the flux Jacobian of the case's material turns complex")
+    h.add_argument("case")
+    h.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    h.add_argument("--alphas", type=float, nargs=3, default=None, metavar=("MIN", "MAX", "N"),
+                   help="volume fractions sampled (default: alpha_c0 .. alpha_c0 + 0.15, 31)")
+    h.add_argument("--shears", type=float, nargs=3, default=(0.0, 0.3, 61), metavar=("MIN", "MAX", "N"))
+    h.add_argument("--output", "-o", default="results")
+
     pl = sub.add_parser("plot", help="redraw the figures of a result file")
     pl.add_argument("result")
     pl.add_argument("--output", "-o", default=None, help="directory (default: beside the result)")
@@ -85,6 +93,31 @@ def _dispatch(args) -> int:
         with xr.open_dataset(path) as ds:
             for f in figures.case_figures(ds.load(), Path(args.output) if args.output else path.parent):
                 print(f)
+        return 0
+    if args.command == "hyperbolicity":
+        import numpy as np
+
+        from . import assemble
+        from .analysis import hyperbolicity as H
+        from .io.config import CaseError, load_case
+
+        cfg, _ = load_case(cases.resolve(args.case), args.overrides)
+        if cfg.material.model != "granular":
+            raise CaseError(f"material.model = '{cfg.material.model}': the map samples shear, it needs 'granular'")
+        mat = assemble.build_material(cfg)
+        a0 = cfg.material.critical_volume_fraction
+        lo, hi, n = args.alphas or (a0 + 0.002, a0 + 0.15, 31)
+        alphas = np.linspace(lo, hi, int(n))
+        shears = np.linspace(args.shears[0], args.shears[1], int(args.shears[2]))
+        res = H.hyperbolicity_map(mat, alphas, shears, dim=max(cfg.dim, 2))
+        out = Path(args.output)
+        out.mkdir(parents=True, exist_ok=True)
+        loss = res.first_loss()
+        print(f"{'alpha':>8} {'first non-hyperbolic gamma_s':>30}")
+        for a, g in zip(alphas[:: max(1, len(alphas) // 8)], loss[:: max(1, len(alphas) // 8)]):
+            print(f"{a:8.4f} {('none sampled' if np.isnan(g) else f'{g:.4f}'):>30}")
+        print(f"non-hyperbolic fraction of the sampled (alpha, gamma_s) plane: {np.mean(~res.hyperbolic):.3f}")
+        print(H.figure_map(res, out / f"{cfg.name}_hyperbolicity.png", title=f"{cfg.name}: hyperbolicity"))
         return 0
     if args.command == "convergence":
         from .analysis import convergence
