@@ -523,3 +523,27 @@ def test_hyperbolicity_command(tmp_path, capsys):
     losses = [float(line.split()[1]) for line in out.splitlines()[1:4]]
     assert losses == [0.08, 0.08, 0.08]  # first sampled shear past the peak at 0.0722
     assert cli.main(["hyperbolicity", case, "-o", str(tmp_path)]) == 2  # a hertz material has no shear
+
+
+def test_run_reports_the_non_hyperbolic_fraction(tmp_path, capsys):
+    """Past the stress-ratio peak (sliding at 0.1 c_s), a run flags cells in every snapshot
+    and the command line prints the fraction."""
+    import tomli_w
+
+    from hertzflow import cli
+
+    keys = dict(grain_density=2700.0, grain_diameter=0.05, young_modulus=5e10, poisson_ratio=0.25,
+                critical_volume_fraction=0.6, threshold_drop=0.04, shear_scale=0.1)
+    case, _ = H.shear_riemann_case(keys, 0.1, cells=100, end=0.004)
+    case["time"]["outputs"] = 2
+    f = tmp_path / "shear.toml"
+    f.write_text(tomli_w.dumps(case))
+    assert cli.main(["run", str(f), "-o", str(tmp_path), "-q", "--no-figures"]) == 0
+    out = capsys.readouterr().out
+    line = next(l for l in out.splitlines() if l.startswith("cells outside the hyperbolic region"))
+    import xarray as xr
+
+    with xr.open_dataset(tmp_path / f"{case['name']}.nc") as ds:
+        frac = ds.non_hyperbolic.mean(("x", "y")).values
+    assert ds.sizes["time"] == 3 and frac[0] == 0.0 and frac.max() > 0.0
+    assert f"{frac.max():.2%}" in line

@@ -153,6 +153,10 @@ def _dispatch(args) -> int:
         if not is_writer():
             return 0
         print(f"wrote {out / (sim.cfg.name + '.nc')}")
+        if "non_hyperbolic" in ds:
+            frac = ds.non_hyperbolic.mean([d for d in ds.non_hyperbolic.dims if d != "time"]).values
+            print(f"cells outside the hyperbolic region: {frac[-1]:.2%} at the end, at most {frac.max():.2%} "
+                  "(field non_hyperbolic in every snapshot)")
         errs = {k: v for k, v in ds.attrs.items() if k.startswith("l1_error_")}
         if errs:
             print("L1 error vs exact (relative to wave amplitude): " + ", ".join(f"{k[9:]} {v:.3e}" for k, v in errs.items()))
