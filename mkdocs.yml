@@ -39,6 +39,7 @@ nav:
       - examples/index.md
       - riemann_1d: examples/riemann_1d.md
       - riemann_chain_1d: examples/riemann_chain_1d.md
+      - shear_band_2d: examples/shear_band_2d.md
       - simple_wave_1d: examples/simple_wave_1d.md
       - sod: examples/sod.md
       - wave_speed_1d: examples/wave_speed_1d.md

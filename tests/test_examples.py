@@ -13,17 +13,27 @@ import pytest
 HERE = Path(__file__).resolve().parent
 REFERENCE = HERE / "regression" / "examples.json"
 EXAMPLES = HERE.parent / "examples"
-COARSE = {"riemann_1d": 500, "sod": 200, "simple_wave_1d": 100}
+COARSE = {"riemann_1d": [500], "sod": [200], "simple_wave_1d": [100], "shear_band_2d": [100, 4]}
 
 
 def _run(name, tmp):
     from hertzflow.simulation import run
 
-    return run(EXAMPLES / f"{name}.toml", [f"grid.cells=[{COARSE[name]}]"], output=tmp)
+    cells = ", ".join(map(str, COARSE[name]))
+    return run(EXAMPLES / f"{name}.toml", [f"grid.cells=[{cells}]"], output=tmp)
 
 
 def _norms(ds):
-    return {k: float(v) for k, v in ds.attrs.items() if k.startswith("l1_error_")}
+    """L1 errors against the exact solution; without one, the final mean and extremes
+    of every field (a regression fingerprint)."""
+    norms = {k: float(v) for k, v in ds.attrs.items() if k.startswith("l1_error_")}
+    if norms:
+        return norms
+    last = ds.isel(time=-1)
+    for name in sorted(last.data_vars):
+        v = last[name].values
+        norms.update({f"{name}_mean": float(v.mean()), f"{name}_min": float(v.min()), f"{name}_max": float(v.max())})
+    return norms
 
 
 def test_every_example_is_covered():
@@ -40,7 +50,7 @@ def test_example_matches_stored_norms(name, tmp_path):
     got = _norms(ds)
     assert set(got) == set(ref)
     for k in ref:
-        assert got[k] == pytest.approx(ref[k], rel=1e-6), k
+        assert got[k] == pytest.approx(ref[k], rel=1e-6, abs=1e-9 * max(1.0, abs(ref[k]))), k
     assert (tmp_path / f"{name}.nc").exists() and (tmp_path / f"{name}.png").exists()
 
 

@@ -11,6 +11,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 
 def save_figure(fig, path) -> Path:
     """Lay out, write at 130 dpi, close; returns the path."""
@@ -81,6 +82,25 @@ def probes(ds, path):
     return save_figure(fig, path)
 
 
+def line_cut(ds, path, time_index=-1):
+    """2D/3D results: the fields along x through the middle of the other axes, at one time."""
+    names = [n for n in ("density", "velocity_x", "velocity_y", "velocity_z", "pressure", "shear_strain",
+                         "stress_xy", "non_hyperbolic") if n in ds]
+    mid = {d: ds.sizes[d] // 2 for d in ("y", "z") if d in ds.dims}
+    cut = ds.isel(time=time_index, **mid)
+    fig, axes = plt.subplots(len(names), 1, figsize=(7.5, 1.6 * len(names) + 1.0), sharex=True)
+    for ax, n in zip(np.atleast_1d(axes), names):
+        ax.plot(ds.x.values, cut[n].values, "-", lw=1.2)
+        ax.plot(ds.x.values, ds[n].isel(time=0, **mid).values, ":", lw=1.0, color="0.5")
+        ax.set_ylabel(_LABELS.get(n, n.replace("_", " ")), fontsize=8)
+        ax.grid(alpha=0.3)
+    np.atleast_1d(axes)[-1].set_xlabel("x [m]")
+    where = ", ".join(f"{d} = {float(ds[d][i]):.3g} m" for d, i in mid.items())
+    fig.suptitle(f"{ds.attrs.get('case_name', '')}: t = {float(ds.time[time_index]):.4g} s, cut at {where} "
+                 "(dotted: t = 0)", fontsize=9)
+    return save_figure(fig, path)
+
+
 def case_figures(ds, directory) -> list[Path]:
     """All figures of a result, written as ``<name>*.png`` in ``directory``."""
     directory = Path(directory)
@@ -91,6 +111,8 @@ def case_figures(ds, directory) -> list[Path]:
         out.append(profiles_1d(ds, directory / f"{name}.png"))
         if ds.sizes["time"] > 2:
             out.append(xt_map(ds, directory / f"{name}_xt.png"))
+    elif "x" in ds.dims:
+        out.append(line_cut(ds, directory / f"{name}.png"))
     if "probe_time" in ds.dims and ds.sizes["probe_time"] > 1:
         out.append(probes(ds, directory / f"{name}_probes.png"))
     return out
