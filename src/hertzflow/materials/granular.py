@@ -41,7 +41,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from ..pytree import pytree_dataclass, static
-from . import grains, thermo
+from . import thermo
 from .base import register_material
 from .hertz import HertzMaterial
 
@@ -110,15 +110,10 @@ class GranularMaterial(HertzMaterial):
     ):
         if shear_law not in SHEAR_LAWS:
             raise ValueError(f"shear_law = {shear_law!r}: allowed {SHEAR_LAWS}")
-        k = grains.contact_coefficient(grain_density, grain_diameter, young_modulus, poisson_ratio)
-        return cls(
-            grain_density=float(grain_density),
-            critical_volume_fraction=float(critical_volume_fraction),
-            k=float(k),
-            threshold_drop=float(threshold_drop),
-            shear_scale=float(shear_scale),
-            shear_modulus=float(shear_modulus),
-            shear_law=shear_law,
+        return super().from_grains(
+            grain_density, grain_diameter, young_modulus, poisson_ratio, critical_volume_fraction,
+            threshold_drop=float(threshold_drop), shear_scale=float(shear_scale),
+            shear_modulus=float(shear_modulus), shear_law=shear_law,
         )
 
     # -- shear dependence -------------------------------------------------------

@@ -45,9 +45,17 @@ class HertzMaterial(Material):
         poisson_ratio,
         critical_volume_fraction,
         gruneisen=0.0,
+        **fields,
     ):
+        """The material of grains with these properties; ``fields`` go to subclasses' own fields."""
         k = grains.contact_coefficient(grain_density, grain_diameter, young_modulus, poisson_ratio)
-        return cls(float(grain_density), float(critical_volume_fraction), float(k), float(gruneisen))
+        return cls(
+            grain_density=float(grain_density),
+            critical_volume_fraction=float(critical_volume_fraction),
+            k=float(k),
+            gruneisen=float(gruneisen),
+            **fields,
+        )
 
     @property
     def critical_density(self):
