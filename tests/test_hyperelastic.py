@@ -374,8 +374,9 @@ def test_curl_of_the_distortion_drifts_at_truncation_level():
     from hertzflow.simulation import _fields
 
     dx = tuple(jnp.asarray(v, jnp.float64) for v in sim.grid.dx)  # as Simulation.run: the compiled loop is reused
-    qT, t, n, status = advance(sim.scheme, eq, sim.faces, q0, 0.0, T_END, 10000, dx, 1e-12 * T_END)
-    assert int(status) == 1
+    out = advance(sim.scheme, eq, sim.faces, q0, 0.0, T_END, 10000, dx, 1e-12 * T_END)
+    qT = out["q"]
+    assert int(out["status"]) == 1
     f = _fields(eq, qT)
     AT = [[np.asarray(qT[eq.a_index(i, j)]) for j in range(2)] for i in range(2)]
     drift = _curl_ratio(AT, H_1D)

@@ -45,7 +45,18 @@ def build_equations(cfg: C.CaseConfig):
     if isinstance(cfg.material, C.GranularMaterialConfig):  # hyperelastic: density, momentum, distortion A
         from .equations.hyperelastic import Hyperelastic
 
-        return Hyperelastic(material=build_material(cfg), gravity=g, dim=d, gravity_on=any(v != 0.0 for v in g))
+        r = cfg.relaxation
+        mat = build_material(cfg)
+        ys = r.yield_strain
+        if r.model == "yield" and ys is None:
+            from .analysis.hyperbolicity import stress_ratio_peak
+
+            ys = stress_ratio_peak(mat)[1]
+        return Hyperelastic(
+            material=mat, gravity=g, dim=d, gravity_on=any(v != 0.0 for v in g),
+            relaxation=r.model, relaxation_time=float(r.time), yield_strain=float(ys or 0.0),
+            loose_relaxation=bool(r.loose_grains), loose_time=float(r.loose_time),
+        )
     return CompactionEuler(
         material=build_material(cfg),
         gravity=g,
@@ -55,10 +66,24 @@ def build_equations(cfg: C.CaseConfig):
     )
 
 
+def well_balanced_axes(cfg: C.CaseConfig) -> tuple:
+    """Axes with gravity that get the hydrostatic reconstruction (``numerics.well_balanced``)."""
+    n, m = cfg.numerics, cfg.material
+    applies = (not isinstance(m, C.IdealGasMaterialConfig) and m.energy == "barotropic"
+               and n.reconstruction == "muscl-hancock")
+    if n.well_balanced is False or not applies:
+        return ()
+    axes = tuple(a for a, v in enumerate(cfg.physics.gravity) if v != 0.0)
+    if n.well_balanced == "auto":  # periodic along gravity: no rest state to keep
+        axes = tuple(a for a in axes if getattr(cfg.boundary, f"{'xyz'[a]}_lower").type != "periodic")
+    return axes
+
+
 def build_scheme(cfg: C.CaseConfig) -> Scheme:
     n = cfg.numerics
     return Scheme(
-        reconstruction=n.reconstruction, limiter=n.limiter, flux=n.flux, cfl=float(cfg.time.cfl), positivity=n.positivity
+        reconstruction=n.reconstruction, limiter=n.limiter, flux=n.flux, cfl=float(cfg.time.cfl), positivity=n.positivity,
+        well_balanced=well_balanced_axes(cfg), vacuum_fraction=float(n.vacuum_fraction),
     )
 
 
@@ -76,18 +101,67 @@ def _signal(face) -> Signal:
     )
 
 
-def build_face(face):
+def coverage(edges, lo, hi):
+    """Fraction of each cell ``[edges[k], edges[k+1]]`` inside ``[lo, hi]`` (0..1)."""
+    e = np.asarray(edges, float)
+    return np.clip(np.minimum(e[1:], hi) - np.maximum(e[:-1], lo), 0.0, None) / (e[1:] - e[:-1])
+
+
+def _face_shape(grid: Grid, axis: int):
+    return tuple(1 if b == axis else n for b, n in enumerate(grid.cells))
+
+
+def _along(x, b, dim):
+    return np.asarray(x).reshape([-1 if c == b else 1 for c in range(dim)])
+
+
+def region_weight(grid: Grid, axis: int, region):
+    """Per face cell of a face normal to ``axis``: the fraction inside ``region`` (one ``[lo, hi]``
+    per transverse axis, in increasing axis order); 1.0 without a region."""
+    if region is None:
+        return 1.0
+    w = np.ones(_face_shape(grid, axis))
+    for b, (lo, hi) in zip([b for b in range(grid.dim) if b != axis], region):
+        w = w * _along(coverage(grid.edges(b), lo, hi), b, grid.dim)
+    return w
+
+
+def sleeper_weight_and_delay(grid: Grid, axis: int, face):
+    """``(weight, delay)`` per face cell of a ``sleepers`` face (``numerics.boundaries``)."""
+    track = "xyz".index(face.axis)
+    e = grid.edges(track)
+    n = np.arange(face.number)
+    cov = np.stack([coverage(e, c - 0.5 * face.width, c + 0.5 * face.width) for c in face.first + n * face.spacing])
+    weight = _along(cov.sum(axis=0), track, grid.dim) * np.ones(_face_shape(grid, axis))
+    delay = _along(np.argmax(cov, axis=0) * face.spacing / face.speed, track, grid.dim) * np.ones(_face_shape(grid, axis))
+    if face.extent is not None:
+        (other,) = [b for b in range(grid.dim) if b not in (axis, track)]
+        weight = weight * _along(coverage(grid.edges(other), *face.extent), other, grid.dim)
+    return weight, delay
+
+
+def build_face(face, grid: Grid | None = None, axis: int = 0, numerics: C.NumericsConfig | None = None):
+    """The boundary object of one face config; ``grid`` and ``axis`` (the face normal) place
+    regions and sleepers on the face cells; ``numerics``: the reconstruction a friction face accounts for."""
     if face.type == "velocity":
-        return B.ImposedVelocity(velocity=_signal(face))
+        return B.ImposedVelocity(velocity=_signal(face), weight=region_weight(grid, axis, face.region))
     if face.type == "pressure":
-        return B.ImposedPressure(pressure=_signal(face))
+        return B.ImposedPressure(pressure=_signal(face), weight=region_weight(grid, axis, face.region))
+    if face.type == "sleepers":
+        weight, delay = sleeper_weight_and_delay(grid, axis, face)
+        return B.SleeperLoad(pressure=_signal(face), weight=weight, delay=delay)
+    if face.type == "friction":
+        n = numerics or C.NumericsConfig()
+        return B.Friction(coefficient=float(face.coefficient), reconstruction=n.reconstruction, limiter=n.limiter)
     return B.BOUNDARIES[face.type]()
 
 
-def build_faces(cfg: C.CaseConfig):
+def build_faces(cfg: C.CaseConfig, grid: Grid | None = None):
+    """``faces[axis] = (lower, upper)``; ``grid``: the case's grid (built from ``cfg`` if not given)."""
+    grid = build_grid(cfg) if grid is None else grid
     return tuple(
-        (build_face(getattr(cfg.boundary, f"{a}_lower")), build_face(getattr(cfg.boundary, f"{a}_upper")))
-        for a in "xyz"[: cfg.dim]
+        tuple(build_face(getattr(cfg.boundary, f"{a}_{side}"), grid, axis, cfg.numerics) for side in ("lower", "upper"))
+        for axis, a in enumerate("xyz"[: cfg.dim])
     )
 
 
@@ -144,6 +218,8 @@ def initial_primitive(cfg: C.CaseConfig, eq, grid: Grid) -> np.ndarray:
         w[0] = rho
         w[1] = w0[1] + du
         return w
+    if isinstance(init, C.BodyInitial):
+        return body_primitive(cfg, eq, grid, init)
     if isinstance(init, C.SimpleWaveInitial):
         from .analysis.exact_for_case import simple_wave_params
         from .exact import simple_wave
@@ -152,3 +228,39 @@ def initial_primitive(cfg: C.CaseConfig, eq, grid: Grid) -> np.ndarray:
         rho, mom = simple_wave.simple_wave_cell_average(grid.edges(0), 0.0, **simple_wave_params(mat, init, grid))
         return np.stack([rho, mom / rho])
     raise TypeError(f"unknown initial condition {init!r}")
+
+
+def body_surface(cfg: C.CaseConfig, grid: Grid, init) -> tuple[int, np.ndarray]:
+    """``(up axis, surface height above grid.lower at every cell's horizontal position)`` of a body."""
+    up = next(a for a, v in enumerate(cfg.physics.gravity) if v != 0.0)
+    X = grid.mesh()
+    horiz = [a for a in range(grid.dim) if a != up]
+    if init.shape == "layer":
+        return up, np.full(grid.cells, init.height)
+    if init.shape == "box":
+        inside = np.ones(grid.cells, bool)
+        for k, a in enumerate(horiz):
+            inside &= np.abs(X[a] - init.center[k]) <= 0.5 * init.width[k]
+        return up, np.where(inside, init.height, 0.0)
+    r = np.sqrt(sum((X[a] - init.center[k]) ** 2 for k, a in enumerate(horiz))) if horiz else np.zeros(grid.cells)
+    heap = init.height - r * np.tan(np.radians(init.angle))
+    return up, np.maximum(np.maximum(heap, 0.0), init.base)
+
+
+def body_primitive(cfg: C.CaseConfig, eq, grid: Grid, init) -> np.ndarray:
+    """Point values at cell centres of a body at rest (exact discrete rest state of a layer)."""
+    mat = eq.material
+    up, surface = body_surface(cfg, grid, init)
+    depth = surface - (grid.mesh()[up] - grid.lower[up])
+    inside = depth > 0
+    g = abs(float(cfg.physics.gravity[up]))
+    if init.profile == "hydrostatic":
+        rho = np.asarray(mat.density_from_enthalpy(np.maximum(depth, 0.0) * g))
+    else:
+        rho = np.full(grid.cells, mat.grain_density * init.volume_fraction)
+    rho = np.where(inside, rho, mat.grain_density * init.vacuum)
+    w = np.zeros((1 + grid.dim,) + grid.cells)
+    w[0] = rho
+    if hasattr(eq, "complete_primitive"):
+        return np.asarray(eq.complete_primitive(w))
+    return w

@@ -18,7 +18,7 @@ import xarray as xr
 from . import __version__
 from . import assemble
 from .io.config import CaseConfig, CaseError, load_case
-from .numerics.loop import DT_COLLAPSE, NONPHYSICAL, advance
+from .numerics.loop import DT_COLLAPSE, NONPHYSICAL, SETTLED, advance
 from .materials import thermo
 from .parallel import is_writer, to_host
 from .pytree import cast_floats
@@ -120,7 +120,7 @@ class Simulation:
         checkpoints = out_dir is not None and cfg.output.checkpoints
         snapshots = []  # in memory when not writing to disk
         writer = vtk_series = None
-        stats = dict(steps=0, wall=0.0, compile=0.0)
+        stats = dict(steps=0, wall=0.0, compile=0.0, mass_added=0.0, ke_peak=0.0, settled_time=np.nan)
 
         probe_idx, probe_meta = self.probe_cells()
         probe_names = self.field_names if probe_meta else ()
@@ -131,6 +131,7 @@ class Simulation:
             c = self._load_checkpoint(Path(output))  # every process reads it; process 0 writes
             q = self.place(c.q)
             t, stats["steps"], done = c.t, c.steps, c.snapshots
+            stats.update(mass_added=c.mass_added, ke_peak=c.ke_peak, settled_time=c.settled_time)
             if len(c.probe_times):
                 pending = {"t": [c.probe_times], "q": [c.probe_samples]}
             if out_dir is not None:
@@ -171,7 +172,8 @@ class Simulation:
                 pt = np.concatenate(pending["t"]) if pending["t"] else np.zeros(0)
                 pq = np.concatenate(pending["q"]) if pending["q"] else np.zeros((0, self.eq.nvar, len(probe_meta or ())))
                 ck.save(out_dir, cfg.name, ck.Checkpoint(to_host(q), t, stats["steps"], writer.count,
-                                                           self.resolved, __version__, writer.probe_count, pt, pq))
+                                                           self.resolved, __version__, writer.probe_count, pt, pq,
+                                                           stats["mass_added"], stats["ke_peak"], stats["settled_time"]))
                 stats["last_checkpoint"] = _time.perf_counter()
 
         if not restart:
@@ -186,24 +188,34 @@ class Simulation:
             bar.update(t, stats)
         status_text = "completed"
         first = True
+        settle = cfg.time.stop_kinetic_energy or None
         try:
             chunk = 8
-            for t_out in self.output_times()[done:]:
+            targets = list(self.output_times()[done:])
+            if restart and not np.isnan(stats.get("settled_time", np.nan)):
+                targets = [stats["settled_time"] + cfg.time.hold] if t < stats["settled_time"] + cfg.time.hold else []
+            while targets:
+                t_out = targets.pop(0)
                 while t < t_out:
                     q_start, t_start = q, t  # kept for the replay (advance does not donate q)
                     w0 = _time.perf_counter()
+                    watch = settle if np.isnan(stats["settled_time"]) else None
                     if probe_meta:
                         chunk = min(chunk, PROBE_CAPACITY)
-                        q, t_dev, n, status, pt, pq = advance(self.scheme, self.eq, self.faces, q, t, t_out, chunk, dx,
-                                                              dt_min, probe_idx, PROBE_CAPACITY)
+                        out = advance(self.scheme, self.eq, self.faces, q, t, t_out, chunk, dx, dt_min, probe_idx,
+                                      PROBE_CAPACITY, settle=watch, ke_peak=stats["ke_peak"])
                     else:
-                        q, t_dev, n, status = advance(self.scheme, self.eq, self.faces, q, t, t_out, chunk, dx, dt_min)
-                    status = int(to_host(status))
-                    n = int(to_host(n))
+                        out = advance(self.scheme, self.eq, self.faces, q, t, t_out, chunk, dx, dt_min,
+                                      settle=watch, ke_peak=stats["ke_peak"])
+                    q, t_dev = out["q"], out["t"]
+                    status = int(to_host(out["status"]))
+                    n = int(to_host(out["steps"]))
+                    stats["mass_added"] += float(to_host(out["mass_added"])) * self.grid.cell_volume
+                    stats["ke_peak"] = float(to_host(out["ke_peak"]))
                     if probe_meta:
-                        good = n if status in (0, 1) else n - 1  # not the sample of a failed step
-                        pending["t"].append(to_host(pt)[:good])
-                        pending["q"].append(to_host(pq)[:good])
+                        good = n if status in (0, 1, SETTLED) else n - 1  # not the sample of a failed step
+                        pending["t"].append(to_host(out["times"])[:good])
+                        pending["q"].append(to_host(out["samples"])[:good])
                     t = float(to_host(t_dev))
                     wall = _time.perf_counter() - w0
                     if first:
@@ -223,8 +235,14 @@ class Simulation:
                         diag = self._diagnose(q, t, q_good, t_good, status)
                         status_text = "stopped: " + diag["reason"]
                         if writer:
-                            writer.set_attrs(status=status_text, stop_time=t, steps=stats["steps"])
+                            writer.set_attrs(status=status_text, stop_time=t, steps=stats["steps"], **self._accounting(stats))
                         raise NonPhysicalError(diag["message"], diag)
+                    if status == SETTLED:
+                        # kinetic energy below time.stop_kinetic_energy of its peak: the settled
+                        # state is a snapshot; then only time.hold more seconds, one snapshot at the end
+                        stats["settled_time"] = t
+                        targets = [t + cfg.time.hold] if cfg.time.hold > 0 else []
+                        break
                     if (not multi and t < t_out
                             and _time.perf_counter() - stats["last_checkpoint"] > cfg.output.checkpoint_interval):
                         save_checkpoint(t, q)
@@ -235,14 +253,15 @@ class Simulation:
                 bar.close()
             if writer and status_text == "completed":
                 rate = stats.get("timed_steps", 0) * self.grid.size / stats["wall"] if stats["wall"] > 0 else 0.0
-                writer.set_attrs(status=status_text, steps=stats["steps"], cell_updates_per_second=rate)
+                writer.set_attrs(status=status_text, steps=stats["steps"], cell_updates_per_second=rate,
+                                 **self._accounting(stats))
 
         if writer:
             with xr.open_dataset(path) as f:
                 ds = f.load()
         else:
             ds = _dataset(self, snapshots, attrs)
-            ds.attrs.update(status=status_text, steps=stats["steps"])
+            ds.attrs.update(status=status_text, steps=stats["steps"], **self._accounting(stats))
         if exact:
             errs = {f"l1_error_{k}": v for k, v in exact_for_case.l1_errors(self, ds).items()}
             ds.attrs.update(errs)
@@ -253,6 +272,24 @@ class Simulation:
 
             F.case_figures(ds, out_dir)
         return ds
+
+    def _accounting(self, stats):
+        """Run totals written as attributes: the vacuum treatment's mass, the settling time."""
+        out = {}
+        if self.scheme.vacuum_fraction > 0:
+            total = float(np.sum(self._initial_mass()))
+            out.update(vacuum_mass_added=stats["mass_added"], vacuum_mass_added_relative=stats["mass_added"] / total)
+        if self.cfg.time.stop_kinetic_energy:
+            out.update(kinetic_energy_peak=stats["ke_peak"] * self.grid.cell_volume,
+                       settled=int(not np.isnan(stats["settled_time"])))
+            if not np.isnan(stats["settled_time"]):
+                out["settled_time"] = stats["settled_time"]
+        return out
+
+    def _initial_mass(self):
+        if not hasattr(self, "_mass0"):
+            self._mass0 = float(np.sum(to_host(self.initial_state()[0]))) * self.grid.cell_volume
+        return self._mass0
 
     def probe_cells(self):
         """Flat indices and ``(name, cell centre)`` of the probes of the case."""
@@ -294,8 +331,8 @@ class Simulation:
     def _replay(self, q_start, t_start, t_out, steps, dx, dt_min):
         if steps <= 0:
             return q_start, t_start
-        q, t, n, status = advance(self.scheme, self.eq, self.faces, q_start, t_start, t_out, steps, dx, dt_min)
-        return q, float(to_host(t))
+        out = advance(self.scheme, self.eq, self.faces, q_start, t_start, t_out, steps, dx, dt_min)
+        return out["q"], float(to_host(out["t"]))
 
     def _diagnose(self, q_bad, t_bad, q_good, t_good, status):
         eq = self.eq

@@ -157,6 +157,16 @@ def stress_ratio(material, alpha, shears, dim=2):
     return np.abs(tau) / np.where(p > 0, p, np.inf), tau, p
 
 
+def stress_ratio_peak(material, alpha=None, dim=2, samples=4001):
+    """``(peak |tau|/p, shear strain at the peak)`` along simple shear (independent of ``alpha``)."""
+    alpha = float(material.critical_volume_fraction) + 0.02 if alpha is None else alpha
+    g0 = float(getattr(material, "shear_scale", 0.1))
+    shears = np.linspace(1e-4 * g0, 4.0 * g0, samples)
+    ratio, _, _ = stress_ratio(material, alpha, shears, dim)
+    k = int(np.argmax(ratio))
+    return float(ratio[k]), float(shears[k])
+
+
 @jax.jit
 def _stress(eq, q):
     return eq.stress_from(q[0], eq.distortion(q))

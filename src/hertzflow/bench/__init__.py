@@ -74,16 +74,16 @@ def bench_hertzflow(case, n, steps, precision="float64", devices=1, repeats=3):
     q0 = sim.initial_state()
     t0 = time.perf_counter()
     out = advance(sim.scheme, sim.eq, sim.faces, q0, 0.0, 1e3, 2, dx, 0.0)
-    out[0].block_until_ready()
+    out["q"].block_until_ready()
     compile_s = time.perf_counter() - t0
     best = np.inf
     for _ in range(repeats):
         t0 = time.perf_counter()
         out = advance(sim.scheme, sim.eq, sim.faces, q0, 0.0, 1e3, steps, dx, 0.0)
-        out[0].block_until_ready()
+        out["q"].block_until_ready()
         best = min(best, time.perf_counter() - t0)
-    if int(out[2]) != steps:
-        raise RuntimeError(f"{case} at {n}: ran {int(out[2])} of {steps} steps (status {int(out[3])})")
+    if int(out["steps"]) != steps:
+        raise RuntimeError(f"{case} at {n}: ran {int(out['steps'])} of {steps} steps (status {int(out['status'])})")
     return sim.grid.size * steps / best, compile_s, sim
 
 

@@ -86,6 +86,11 @@ class CompactionEuler:
         return thermo.cold_pressure(self.material, q[0])
 
     # -- variables --------------------------------------------------------
+    def rest_state(self, rho):
+        """Conserved state at rest with density ``rho`` on the cold curve (no thermal energy)."""
+        z = jnp.zeros_like(rho)
+        return self.to_conserved(jnp.stack([rho] + [z] * self.dim + ([z] if self.full else [])))
+
     def to_primitive(self, q):
         rho = q[0]
         inv = thermo.specific_volume(rho)

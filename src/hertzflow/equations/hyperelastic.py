@@ -74,6 +74,12 @@ class Hyperelastic:
     gravity_on: bool = static(False)
     #: directions sampled per cell by ``non_hyperbolic`` (2D: angles in [0, pi))
     directions: int = static(12)
+    #: relaxation of the distortion (``[relaxation]``): "none", "maxwell" or "yield"
+    relaxation: str = static("none")
+    relaxation_time: float = 0.0
+    yield_strain: float = 0.0
+    loose_relaxation: bool = static(False)
+    loose_time: float = 0.0
 
     energy = "barotropic"
     full = False
@@ -122,6 +128,10 @@ class Hyperelastic:
         if isinstance(w, np.ndarray):
             return np.stack([np.broadcast_to(np.asarray(x, dtype=float), np.shape(rho)) for x in items])
         return _pack(w, items)
+
+    def rest_state(self, rho):
+        """Conserved state of grains at rest with density ``rho`` and an isotropic distortion."""
+        return self.to_conserved(jnp.stack([rho] + [jnp.zeros_like(rho)] * self.dim))
 
     def to_primitive(self, q):
         rho = q[0]
@@ -313,6 +323,55 @@ class Hyperelastic:
         rho = q[0]
         return (rho > 0.0) & (rho <= self.material.grain_density) & (determinant(self.distortion(q)) > 0.0)
 
+    # -- irreversibility: relaxation of the distortion (model.md section 2) ------
+    def relax(self, q, dt):
+        """Relax the shear part of ``A`` towards isotropy, keeping ``det A`` (operator split, after the step).
+
+        With ``A = det(A)^(1/d) R U`` (polar decomposition, ``det U = 1``), ``U`` is
+        replaced by ``(1 - theta) U + theta I`` and the result rescaled to the old
+        ``det A``; the rotation ``R`` is kept, so a rigid rotation is untouched.
+        ``theta`` per cell: ``1 - exp(-dt/tau)`` for the Maxwell model (exact for
+        the linear relaxation of ``U - I``, stable for any ``dt/tau``); for
+        ``"yield"``, only where ``gamma_s > yield_strain``, ``theta = (1 -
+        yield_strain/gamma_s)(1 - exp(-dt/tau))``, which brings ``gamma_s`` back to
+        the yield strain (to first order in the strain) at ``tau = 0`` -- a return
+        mapping to the friction peak; for loose grains (``delta <= 0``) with their
+        own time.  The convex combination of ``U`` and ``I`` is symmetric positive
+        definite, so ``det A > 0`` is kept; the energy depends on ``A`` only
+        through ``U``, and lowering the shear lowers it: the relaxation dissipates.
+        """
+        d = self.dim
+        if d == 1 or (self.relaxation == "none" and not self.loose_relaxation):
+            return q
+        A = self.distortion(q)
+        det = determinant(A)
+        s = det ** (1.0 / d)
+        Ah = [[A[i][j] / s for j in range(d)] for i in range(d)]
+        R = _polar_rotation(Ah)
+        g2 = shear_strain_squared(A)
+
+
+        theta = jnp.zeros_like(det)
+        if self.relaxation == "maxwell":
+            theta = theta + jnp.where(self.relaxation_time > 0, -jnp.expm1(-dt / jnp.maximum(self.relaxation_time, 1e-300)), 1.0)
+        elif self.relaxation == "yield":
+            gam = jnp.sqrt(jnp.maximum(g2, 0.0))
+            over = gam > self.yield_strain
+            back = jnp.where(over, 1.0 - self.yield_strain / jnp.where(over, gam, 1.0), 0.0)
+            fac = jnp.where(self.relaxation_time > 0, -jnp.expm1(-dt / jnp.maximum(self.relaxation_time, 1e-300)), 1.0)
+            theta = back * fac
+        if self.loose_relaxation:
+            loose = self.material.overlap(thermo.specific_volume(q[0]), A) <= 0.0
+            fl = jnp.where(self.loose_time > 0, -jnp.expm1(-dt / jnp.maximum(self.loose_time, 1e-300)), 1.0)
+            theta = jnp.where(loose, jnp.maximum(theta, fl), theta)
+        B = [[(1.0 - theta) * Ah[i][j] + theta * R[i][j] for j in range(d)] for i in range(d)]
+        scale = s / determinant(B) ** (1.0 / d)
+        out = q
+        for i in range(d):
+            for j in range(d):
+                out = out.at[self.a_index(i, j)].set(B[i][j] * scale)
+        return out
+
     # -- output -------------------------------------------------------------
     @property
     def output_names(self):
@@ -356,6 +415,29 @@ class Hyperelastic:
                     out[f"stress_{'xyz'[i]}{'xyz'[j]}"] = sig[i][j]
             out["non_hyperbolic"] = self.non_hyperbolic(q, C=C).astype(rho.dtype)
         return out
+
+
+# -- polar decomposition ----------------------------------------------------------------
+def _polar_rotation(A):
+    """Rotation ``R`` of the polar decomposition ``A = R U`` (``det A > 0``), nested lists of fields.
+
+    2D in closed form; 3D by Higham's iteration ``X <- (X + X^-T)/2`` (quadratic
+    convergence; ``A`` is unimodular here, so unscaled iterations suffice).
+    """
+    d = len(A)
+    if d == 2:
+        p, q = A[0][0] + A[1][1], A[1][0] - A[0][1]
+        n = jnp.sqrt(p * p + q * q)
+        n = jnp.where(n > 0, n, 1.0)
+        return [[p / n, -q / n], [q / n, p / n]]
+    X = [list(r) for r in A]
+    for _ in range(8):
+        det = determinant(X)
+        cof = [[X[(i + 1) % 3][(j + 1) % 3] * X[(i + 2) % 3][(j + 2) % 3]
+                - X[(i + 1) % 3][(j + 2) % 3] * X[(i + 2) % 3][(j + 1) % 3] for j in range(3)] for i in range(3)]
+        # X^-T = cofactor(X) / det
+        X = [[0.5 * (X[i][j] + cof[i][j] / det) for j in range(3)] for i in range(3)]
+    return X
 
 
 # -- eigenvalues of small matrices of fields ----------------------------------------

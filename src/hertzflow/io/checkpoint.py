@@ -30,6 +30,9 @@ class Checkpoint:
     probe_count: int = 0  # probe samples already in the result file
     probe_times: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
     probe_samples: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 0, 0)))
+    mass_added: float = 0.0  # by the vacuum treatment so far [kg per unit length/area in 1D/2D]
+    ke_peak: float = 0.0  # peak kinetic energy so far (time.stop_kinetic_energy)
+    settled_time: float = float("nan")  # when the kinetic energy fell below its threshold (nan: not yet)
 
 
 def path_for(directory, name) -> Path:
@@ -50,6 +53,9 @@ def save(directory, name, ck: Checkpoint) -> Path:
         probe_count=np.int64(ck.probe_count),
         probe_times=np.asarray(ck.probe_times),
         probe_samples=np.asarray(ck.probe_samples),
+        mass_added=np.float64(ck.mass_added),
+        ke_peak=np.float64(ck.ke_peak),
+        settled_time=np.float64(ck.settled_time),
     )
     with replacing(path) as tmp:
         tmp.write_bytes(buf.getvalue())
@@ -69,6 +75,9 @@ def load(directory, name) -> Checkpoint:
             probe_count=int(z["probe_count"]),
             probe_times=z["probe_times"],
             probe_samples=z["probe_samples"],
+            mass_added=float(z["mass_added"]) if "mass_added" in z else 0.0,
+            ke_peak=float(z["ke_peak"]) if "ke_peak" in z else 0.0,
+            settled_time=float(z["settled_time"]) if "settled_time" in z else float("nan"),
         )
 
 

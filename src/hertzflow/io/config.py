@@ -117,6 +117,14 @@ class TimeConfig(_Strict):
     dt_min: Annotated[float, Field(ge=0)] = Field(
         0.0, description="smallest allowed step [s] (0: 1e-12 * end)"
     )
+    stop_kinetic_energy: Annotated[float, Field(ge=0, lt=1)] = Field(
+        0.0,
+        description="settling criterion: stop (before time.end) after the first step at which the kinetic energy "
+        "is below this fraction of its peak, with a snapshot of the settled state (0: off)",
+    )
+    hold: Annotated[float, Field(ge=0)] = Field(
+        0.0, description="after settling (time.stop_kinetic_energy), continue this long and write a last snapshot [s]"
+    )
 
 
 class NumericsConfig(_Strict):
@@ -129,6 +137,17 @@ class NumericsConfig(_Strict):
         description="keep density (and thermal energy) positive near vacuum: Zhang-Shu scaling of the "
         "MUSCL-Hancock face values and a first-order fallback in cells whose update is not admissible",
     )
+    well_balanced: Literal["auto"] | bool = Field(
+        "auto",
+        description="hydrostatic reconstruction and well-balanced gravity, so that grains at rest under gravity "
+        "stay at rest (barotropic hertz and granular materials, MUSCL-Hancock); 'auto': on where it applies, "
+        "along gravity axes that are not periodic",
+    )
+    vacuum_fraction: Annotated[float, Field(ge=0, lt=0.01)] = Field(
+        0.0,
+        description="vacuum treatment: after every step, cells below this volume fraction are reset to rest at it "
+        "(isotropic distortion); the mass this adds is reported (0: off)",
+    )
 
 
 class ParallelConfig(_Strict):
@@ -138,6 +157,28 @@ class ParallelConfig(_Strict):
         "auto", description="number of devices; 'auto': all that divide the decomposed axis evenly"
     )
     axis: Literal["auto", "x", "y", "z"] = Field("auto", description="grid axis split across devices ('auto': the longest)")
+
+
+class RelaxationConfig(_Strict):
+    """Irreversibility of the distortion (model.md section 2), all off by default: the default
+    runs use no dissipation but the scheme's own."""
+
+    model: Literal["none", "maxwell", "yield"] = Field(
+        "none",
+        description="'maxwell': the shear part of the distortion relaxes towards isotropy everywhere with time "
+        "relaxation.time; 'yield': only where the shear strain exceeds relaxation.yield_strain, back to it",
+    )
+    time: Annotated[float, Field(ge=0)] = Field(
+        0.0, description="relaxation time tau [s] (0: instantaneous; integrated exactly, stable for any tau)"
+    )
+    yield_strain: Annotated[float, Field(gt=0)] | None = Field(
+        None, description="shear strain gamma_s beyond which 'yield' relaxes (default: the stress-ratio peak of the material)"
+    )
+    loose_grains: bool = Field(
+        False, description="grains out of contact (delta <= 0) forget their distortion: relaxed to isotropy with "
+        "relaxation.loose_time"
+    )
+    loose_time: Annotated[float, Field(ge=0)] = Field(0.0, description="relaxation time of loose grains [s] (0: at once)")
 
 
 class PhysicsConfig(_Strict):
@@ -168,18 +209,58 @@ class SignalConfig(_Strict):
 
 
 class SimpleFace(_Strict):
-    type: Literal["transmissive", "wall", "periodic"]
+    """``wall``: free slip; ``noslip``: a wall at rest that holds the grains (every velocity component
+    reversed in the ghost cells)."""
+
+    type: Literal["transmissive", "wall", "periodic", "noslip"]
+
+
+class FrictionFace(_Strict):
+    """A Coulomb frictional wall: shear traction ``mu sigma_n`` while the grains slide on it, no slip below
+    (``numerics.boundaries``); ``coefficient = 0`` is the free-slip ``wall``."""
+
+    type: Literal["friction"]
+    coefficient: Annotated[float, Field(ge=0)] = Field(description="Coulomb friction coefficient mu [-]")
+
+
+#: ``[lo, hi]`` along one axis [m]
+Interval = Annotated[list[float], Field(min_length=2, max_length=2)]
+_REGION = (
+    "loaded part of the face: one [lo, hi] per transverse axis in axis order (2D: one, 3D: two) [m]; "
+    "outside it the face imposes zero (velocity: a wall; pressure: traction-free); default: the whole face"
+)
 
 
 class VelocityFace(SignalConfig):
     type: Literal["velocity"]
+    region: list[Interval] | None = Field(None, description=_REGION)
 
 
 class PressureFace(SignalConfig):
     type: Literal["pressure"]
+    region: list[Interval] | None = Field(None, description=_REGION)
 
 
-FaceConfig = Annotated[Union[SimpleFace, VelocityFace, PressureFace], Field(discriminator="type")]
+class SleepersFace(SignalConfig):
+    """A train loading the face through sleepers: the signal is the pressure under the first sleeper;
+    sleeper ``n`` (centred at ``first + n spacing``) carries it delayed by ``n spacing / speed``;
+    traction-free between the sleepers."""
+
+    type: Literal["sleepers"]
+    first: float = Field(description="centre of the first sleeper along the track axis [m]")
+    spacing: Positive = Field(description="distance between sleeper centres [m]")
+    width: Positive = Field(description="sleeper width along the track [m] (< spacing)")
+    number: Annotated[int, Field(ge=1)] = Field(description="number of sleepers")
+    speed: Positive = Field(description="train speed [m/s]")
+    axis: Literal["x", "y", "z"] = Field("x", description="track axis (a grid axis other than the face's own)")
+    extent: Interval | None = Field(
+        None, description="3D: sleeper length, [lo, hi] along the remaining transverse axis [m]; default: the whole face"
+    )
+
+
+FaceConfig = Annotated[
+    Union[SimpleFace, FrictionFace, VelocityFace, PressureFace, SleepersFace], Field(discriminator="type")
+]
 
 
 class BoundaryConfig(_Strict):
@@ -207,6 +288,67 @@ class BoundaryConfig(_Strict):
                     f"boundary.{a}_lower = '{lo}', boundary.{a}_upper = '{hi}': periodic must be set on both faces"
                 )
         return self
+
+    @model_validator(mode="after")
+    def _loaded_faces(self):
+        for name in (f"{a}_{s}" for a in "xyz" for s in ("lower", "upper")):
+            f = getattr(self, name)
+            for i, iv in enumerate(getattr(f, "region", None) or []):
+                if not iv[0] < iv[1]:
+                    raise ValueError(f"boundary.{name}.region[{i}] = {iv}: needs lo < hi")
+            if f.type != "sleepers":
+                continue
+            if not f.width < f.spacing:
+                raise ValueError(f"boundary.{name}.width = {f.width}: must be < spacing = {f.spacing}")
+            if f.axis == name[0]:
+                raise ValueError(
+                    f"boundary.{name}.axis = '{f.axis}': must be a grid axis other than the face's own axis '{name[0]}'"
+                )
+            if f.extent is not None and not f.extent[0] < f.extent[1]:
+                raise ValueError(f"boundary.{name}.extent = {f.extent}: needs lo < hi")
+        return self
+
+    def _check_grid(self, grid: "GridConfig"):
+        """Checks of regions and sleepers against the grid (called by ``CaseConfig``)."""
+        d = len(grid.cells)
+
+        def inside(key, iv, b):
+            lo, hi = grid.lower[b], grid.upper[b]
+            if not (lo <= iv[0] and iv[1] <= hi):
+                raise ValueError(f"{key} = {iv}: must lie in the grid along {'xyz'[b]}, [{lo}, {hi}]")
+
+        for name in (f"{a}_{s}" for a in "xyz"[:d] for s in ("lower", "upper")):
+            f = getattr(self, name)
+            own = "xyz".index(name[0])
+            across = [b for b in range(d) if b != own]
+            region = getattr(f, "region", None)
+            if region is not None:
+                if len(region) != len(across):
+                    raise ValueError(
+                        f"boundary.{name}.region = {region}: needs {len(across)} interval(s) [lo, hi], one per "
+                        f"transverse axis ({', '.join('xyz'[b] for b in across) or 'none in 1D'})"
+                    )
+                for i, (iv, b) in enumerate(zip(region, across)):
+                    inside(f"boundary.{name}.region[{i}]", iv, b)
+            if f.type != "sleepers":
+                continue
+            if d == 1:
+                raise ValueError(f"boundary.{name}.type = 'sleepers': needs a 2D or 3D grid")
+            track = "xyz".index(f.axis)
+            if track >= d:
+                raise ValueError(f"boundary.{name}.axis = '{f.axis}': the grid has {d} axes")
+            span = [f.first - 0.5 * f.width, f.first + (f.number - 1) * f.spacing + 0.5 * f.width]
+            lo, hi = grid.lower[track], grid.upper[track]
+            if not (lo <= span[0] and span[1] <= hi):
+                raise ValueError(
+                    f"boundary.{name}.first = {f.first}: the sleepers (number = {f.number}, spacing = {f.spacing}, "
+                    f"width = {f.width}) span [{span[0]:g}, {span[1]:g}] along {f.axis}: must lie in the grid, [{lo}, {hi}]"
+                )
+            if f.extent is not None:
+                if d != 3:
+                    raise ValueError(f"boundary.{name}.extent = {f.extent}: only in 3D (the sleeper length)")
+                (other,) = [b for b in across if b != track]
+                inside(f"boundary.{name}.extent", f.extent, other)
 
 
 # -- initial condition ----------------------------------------------------------
@@ -252,8 +394,35 @@ class SimpleWaveInitial(_Strict):
     amplitude: Annotated[float, Field(gt=0, lt=1)] = Field(description="volume-fraction amplitude A [-]")
 
 
+class BodyInitial(_Strict):
+    """A body of grains at rest under gravity, in vacuum: a layer, a box (a column) or a heap.
+
+    ``up`` is the axis opposite to gravity; heights are measured along it from
+    ``grid.lower``.  ``profile = "hydrostatic"``: the volume fraction that
+    balances the weight of the grains above, ``h(rho) = |g| (surface - height)``
+    (the exact rest state of a layer; a column or heap so compacted then
+    collapses or stands by its shear strength); ``"uniform"``: ``volume_fraction``.
+    """
+
+    type: Literal["body"]
+    shape: Literal["layer", "box", "heap"] = Field(description="'layer': the full width; 'box': a rectangle or "
+                                                  "cuboid; 'heap': a wedge (2D) or cone (3D)")
+    height: Positive = Field(description="top of the layer or box, peak of the heap, above grid.lower [m]")
+    center: list[float] = Field(default_factory=list, description="box/heap: centre along the horizontal axes [m]")
+    width: list[Annotated[float, Field(gt=0)]] = Field(
+        default_factory=list, description="box: full width along each horizontal axis [m]"
+    )
+    angle: Annotated[float, Field(gt=0, lt=90)] | None = Field(None, description="heap: slope of the flanks [degrees]")
+    base: Annotated[float, Field(ge=0)] = Field(0.0, description="heap: height of a flat layer under it [m]")
+    profile: Literal["hydrostatic", "uniform"] = "hydrostatic"
+    volume_fraction: Fraction | None = Field(None, description="profile 'uniform': the packing [-]")
+    vacuum: Annotated[float, Field(gt=0, lt=0.01)] = Field(
+        1e-6, description="volume fraction outside the body [-] (match numerics.vacuum_fraction)"
+    )
+
+
 InitialConfig = Annotated[
-    Union[RiemannInitial, UniformInitial, PulseInitial, SimpleWaveInitial], Field(discriminator="type")
+    Union[RiemannInitial, UniformInitial, PulseInitial, SimpleWaveInitial, BodyInitial], Field(discriminator="type")
 ]
 
 
@@ -283,6 +452,7 @@ class CaseConfig(_Strict):
     time: TimeConfig
     numerics: NumericsConfig = NumericsConfig()
     physics: PhysicsConfig = PhysicsConfig()
+    relaxation: RelaxationConfig = RelaxationConfig()
     parallel: ParallelConfig = ParallelConfig()
     boundary: BoundaryConfig = BoundaryConfig()
     initial: InitialConfig
@@ -306,6 +476,28 @@ class CaseConfig(_Strict):
                 raise ValueError(f"initial.axis = '{init.axis}': the grid has {d} axis/axes")
         elif isinstance(init, (UniformInitial, PulseInitial)):
             states = [("initial.state", init.state)]
+        elif isinstance(init, BodyInitial):
+            if gas:
+                raise ValueError("initial.type = 'body': needs a granular material (hertz or granular)")
+            g = self.physics.gravity
+            down = [a for a, v in enumerate(g) if v != 0]
+            if len(down) != 1:
+                raise ValueError(f"physics.gravity = {g}: initial.type = 'body' needs gravity along exactly one axis")
+            up = down[0]
+            if not self.grid.lower[up] < self.grid.lower[up] + init.height <= self.grid.upper[up]:
+                raise ValueError(f"initial.height = {init.height}: must be within the grid along '{'xyz'[up]}' "
+                                 f"(0 < height <= {self.grid.upper[up] - self.grid.lower[up]})")
+            nh = d - 1
+            if init.shape in ("box", "heap") and len(init.center) != nh:
+                raise ValueError(f"initial.center = {init.center}: needs {nh} component(s), one per horizontal axis")
+            if init.shape == "box" and len(init.width) != nh:
+                raise ValueError(f"initial.width = {init.width}: needs {nh} component(s), one per horizontal axis")
+            if init.shape == "heap" and init.angle is None:
+                raise ValueError("initial.angle: missing (a heap needs the slope of its flanks, in degrees)")
+            if init.profile == "uniform" and init.volume_fraction is None:
+                raise ValueError("initial.volume_fraction: missing (profile = 'uniform' needs it)")
+            if self.material.energy != "barotropic":
+                raise ValueError("initial.type = 'body': needs material.energy = 'barotropic'")
         elif isinstance(init, SimpleWaveInitial):
             if gas or self.material.energy != "barotropic" or d != 1:
                 raise ValueError("initial.type = 'simple_wave': needs a 1D barotropic hertz material")
@@ -346,12 +538,27 @@ class CaseConfig(_Strict):
                         f"output.probes[{i}].position[{a}] = {x}: must lie in the grid, "
                         f"[{self.grid.lower[a]}, {self.grid.upper[a]}]"
                     )
+        if self.numerics.well_balanced is True:
+            ok = not gas and self.material.energy == "barotropic" and self.numerics.reconstruction == "muscl-hancock"
+            if not ok:
+                raise ValueError("numerics.well_balanced = true: needs a barotropic hertz or granular material and "
+                                 "reconstruction = 'muscl-hancock'")
+        if self.numerics.vacuum_fraction > 0 and gas:
+            raise ValueError("numerics.vacuum_fraction: only for granular materials (hertz or granular)")
+        r = self.relaxation
+        if (r.model != "none" or r.loose_grains) and not isinstance(self.material, GranularMaterialConfig):
+            raise ValueError(f"relaxation.model = '{r.model}': relaxes the distortion, needs material.model = 'granular'")
+        if r.yield_strain is not None and r.model != "yield":
+            raise ValueError("relaxation.yield_strain: only used with relaxation.model = 'yield'")
+        if self.time.hold > 0 and not self.time.stop_kinetic_energy:
+            raise ValueError("time.hold: needs time.stop_kinetic_energy > 0 (it is the time held after settling)")
         axes_used = "xyz"[:d]
         for a in "xyz":
             for side in ("lower", "upper"):
                 f = getattr(self.boundary, f"{a}_{side}")
                 if a not in axes_used and f.type != "transmissive":
                     raise ValueError(f"boundary.{a}_{side}: the grid has no {a} axis")
+        self.boundary._check_grid(self.grid)
         return self
 
 
@@ -398,7 +605,7 @@ def _format_loc(loc) -> str:
     for p in loc:
         if isinstance(p, int):
             parts.append(f"[{p}]")
-        elif p in ("hertz", "ideal_gas", "granular", "riemann", "uniform", "pulse", "simple_wave", "velocity", "pressure", "transmissive", "wall", "periodic") or "[" in str(p) or p.startswith("function-"):
+        elif p in ("hertz", "ideal_gas", "granular", "riemann", "uniform", "pulse", "simple_wave", "body", "velocity", "pressure", "transmissive", "wall", "periodic", "noslip", "friction", "sleepers") or "[" in str(p) or p.startswith("function-"):
             continue  # discriminator tags and validator names carry no key
         else:
             parts.append(("." if parts else "") + str(p))

@@ -84,3 +84,30 @@ class HertzMaterial(Material):
 
     def riemann_invariant_increment(self, rho_a, rho_b):
         return self.riemann_invariant(rho_b) - self.riemann_invariant(rho_a)
+
+    # -- hydrostatics (numerics.well_balanced) ---------------------------------
+    def enthalpy(self, rho):
+        """Cold specific enthalpy ``h = e_c + p_c/rho = k delta^(3/2) (5/2 - 3/2 delta)`` [J/kg].
+
+        ``dh = dp_c/rho``: at rest under gravity ``h + Phi`` is constant
+        (``Phi = -g.x``), zero where the grains are out of contact.
+        """
+        d = overlap(rho, self.critical_density)
+        return self.k * d * jnp.sqrt(d) * (2.5 - 1.5 * d)
+
+    def density_from_enthalpy(self, h, iterations=5):
+        """Inverse of :meth:`enthalpy` (``rho_c (1 - 16 eps)`` for ``h <= 0``: strictly out of contact
+        whatever the rounding of ``1/rho``, so no sound speed): Newton in delta from the
+        small-overlap root ``(h/(5k/2))^(2/3)`` (``h(delta)`` is convex for delta < 1/3, so
+        the iterates approach the root from above after the first step)."""
+        eta = jnp.maximum(h, 0.0) / self.k
+        pos = eta > 0.0
+        d = jnp.where(pos, (eta / 2.5) ** (2.0 / 3.0), 0.0)
+        for _ in range(iterations):
+            ds = jnp.where(pos, d, 1.0)
+            r = jnp.sqrt(ds)
+            f = ds * r * (2.5 - 1.5 * ds) - eta
+            fp = 3.75 * r * (1.0 - ds)
+            d = jnp.where(pos, jnp.clip(ds - f / fp, 0.0, 0.999), 0.0)
+        loose = self.critical_density * (1.0 - 16.0 * jnp.finfo(jnp.result_type(h)).eps)
+        return jnp.where(pos, self.critical_density / (1.0 - d), loose)

@@ -16,7 +16,13 @@ import jax.numpy as jnp
 
 from .step import stable_dt, step
 
-RUNNING, DONE, NONPHYSICAL, DT_COLLAPSE = 0, 1, 2, 3
+RUNNING, DONE, NONPHYSICAL, DT_COLLAPSE, SETTLED = 0, 1, 2, 3, 4
+
+
+def kinetic_energy(eq, q):
+    """``sum |rho u|^2 / (2 rho)`` over the cells (per unit cell volume)."""
+    m2 = sum(q[1 + a] * q[1 + a] for a in range(eq.dim))
+    return jnp.sum(0.5 * m2 / q[0])
 
 
 def _check(eq, q):
@@ -25,46 +31,62 @@ def _check(eq, q):
 
 
 @functools.partial(jax.jit, static_argnames=("scheme", "capacity"))
-def advance(scheme, eq, faces, q, t, t_stop, max_steps, dx, dt_min, probes=None, capacity=0):
-    """Advance from ``t`` towards ``t_stop``; returns ``(q, t, steps, status)``.
+def advance(scheme, eq, faces, q, t, t_stop, max_steps, dx, dt_min, probes=None, capacity=0, settle=None, ke_peak=0.0):
+    """Advance from ``t`` towards ``t_stop``; returns a dict with ``q``, ``t``, ``steps``,
+    ``status``, ``mass_added`` (by the vacuum treatment, per unit cell volume) and ``ke_peak``.
 
     With ``probes`` (flat cell indices), also records the conserved state of
-    those cells after every step: returns ``(q, t, steps, status, times,
-    samples)`` with ``samples[k] = q[:, probes]`` after step ``k`` (buffers of
-    ``capacity`` rows, ``max_steps <= capacity``).  Recording reads a few
-    cells and does not change the steps.
+    those cells after every step: ``times`` and ``samples`` with ``samples[k] =
+    q[:, probes]`` after step ``k`` (buffers of ``capacity`` rows, ``max_steps <=
+    capacity``).  Recording reads a few cells and does not change the steps.
+
+    With ``settle`` (a ratio), the loop also stops, with status ``SETTLED``, after
+    the first step at which the kinetic energy is below ``settle`` times its peak
+    (``ke_peak``: the peak so far, carried between calls).
     """
     t = jnp.asarray(t, jnp.float64)
     t_stop = jnp.asarray(t_stop, jnp.float64)
     dtype = q.dtype
     record = probes is not None
+    watch = settle is not None
 
     def cond(c):
-        status, n = c[3], c[2]
-        return (status == RUNNING) & (n < max_steps)
+        return (c["status"] == RUNNING) & (c["steps"] < max_steps)
 
     def body(c):
-        q, t, n, status = c[:4]
+        q, t, n = c["q"], c["t"], c["steps"]
         dt_cfl, rate = stable_dt(scheme, eq, q, dx)
         dt_cfl = jnp.where(rate > 0, dt_cfl, jnp.inf).astype(jnp.float64)
         remaining = t_stop - t
         last = dt_cfl >= remaining * (1.0 - 1e-12)
         dt = jnp.where(last, remaining, dt_cfl)
-        q_new = step(scheme, eq, faces, q, t, dt.astype(dtype), dx)
+        q_new, added = step(scheme, eq, faces, q, t, dt.astype(dtype), dx)
         ok = _check(eq, q_new)
         t_new = jnp.where(last, t_stop, t + dt)
         ok = ok & ~jnp.isnan(rate)  # a NaN signal speed must stop the run, not lift the CFL limit
         status = jnp.where(
             ~ok, NONPHYSICAL, jnp.where((~last) & (dt < dt_min), DT_COLLAPSE, jnp.where(last, DONE, RUNNING))
         )
-        out = (q_new, t_new, n + 1, status.astype(jnp.int32))
+        out = dict(c, q=q_new, t=t_new, steps=n + 1, mass_added=c["mass_added"] + added.astype(jnp.float64))
+        if watch:
+            ke = kinetic_energy(eq, q_new).astype(jnp.float64)
+            peak = jnp.maximum(c["ke_peak"], ke)
+            settled = (peak > 0) & (ke < settle * peak)
+            status = jnp.where((status == RUNNING) | (status == DONE), jnp.where(settled, SETTLED, status), status)
+            out["ke_peak"] = peak
+        out["status"] = status.astype(jnp.int32)
         if record:
-            times, samples = c[4], c[5]
             cells = q_new.reshape(q_new.shape[0], -1)[:, probes]
-            out = out + (times.at[n].set(t_new), samples.at[n].set(cells))
+            out["times"] = c["times"].at[n].set(t_new)
+            out["samples"] = c["samples"].at[n].set(cells)
         return out
 
-    init = (q, t, jnp.asarray(0, jnp.int32), jnp.where(t >= t_stop, DONE, RUNNING).astype(jnp.int32))
+    init = dict(
+        q=q, t=t, steps=jnp.asarray(0, jnp.int32),
+        status=jnp.where(t >= t_stop, DONE, RUNNING).astype(jnp.int32),
+        mass_added=jnp.zeros((), jnp.float64), ke_peak=jnp.asarray(ke_peak, jnp.float64),
+    )
     if record:
-        init = init + (jnp.zeros((capacity,), jnp.float64), jnp.zeros((capacity, q.shape[0], probes.shape[0]), dtype))
+        init["times"] = jnp.zeros((capacity,), jnp.float64)
+        init["samples"] = jnp.zeros((capacity, q.shape[0], probes.shape[0]), dtype)
     return jax.lax.while_loop(cond, body, init)

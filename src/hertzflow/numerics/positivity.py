@@ -266,7 +266,7 @@ def _interior(x, dim):
     return x
 
 
-def divergence(eq, q, wc, minus, plus, pred, dt, dx, face_rhs, kinds):
+def divergence(eq, q, wc, minus, plus, pred, dt, dx, face_rhs, kinds, source=None):
     """``(rhs, q_half)`` of the positivity-limited MUSCL-Hancock step.
 
     ``q``: interior conserved state; ``wc``: primitive state on region R (the
@@ -278,6 +278,7 @@ def divergence(eq, q, wc, minus, plus, pred, dt, dx, face_rhs, kinds):
     ``q + dt rhs + dt S(q_half)``, as ``numerics.step.step`` computes it.
     """
     dim = eq.dim
+    source = source or eq.source
     fl = _floor(q.dtype)
     periodic = tuple(lo == "periodic" for lo, _ in kinds)
     qc = eq.to_conserved(wc)
@@ -297,8 +298,8 @@ def divergence(eq, q, wc, minus, plus, pred, dt, dx, face_rhs, kinds):
         q_f = q + dt * rhs
         if not eq.gravity_on:
             return q_f, qh
-        qh = jnp.where(first, q_f + 0.5 * dt * eq.source(q_f), qh)
-        return q_f + dt * eq.source(qh), qh
+        qh = jnp.where(first, q_f + 0.5 * dt * source(q_f), qh)
+        return q_f + dt * source(qh), qh
 
     tiny = VACUUM * jnp.max(q[0])
     round_off = ROUND * _stencil_max(q[0], periodic)
@@ -359,6 +360,6 @@ def divergence(eq, q, wc, minus, plus, pred, dt, dx, face_rhs, kinds):
         lift = ROUND * thermal_scale(q_new) - _thermal(eq, q_new)
         q_fix = jnp.where(fix_e, q_fix.at[dim + 1].add(lift), q_fix)
         fix = fix | fix_e
-    src = dt * eq.source(qh) if eq.gravity_on else 0.0
+    src = dt * source(qh) if eq.gravity_on else 0.0
     rhs = jnp.where(fix, (q_fix - q - src) / dt, rhs)
     return rhs, (qh if eq.gravity_on else None)

@@ -18,6 +18,7 @@ import jax.numpy as jnp
 from ..grid import GHOSTS
 from .boundaries import pad
 from . import positivity as _positivity
+from . import well_balanced as _wb
 from .fluxes import FLUXES
 from .reconstruction import LIMITERS
 
@@ -32,6 +33,10 @@ class Scheme:
     cfl: float = 0.8
     #: Zhang-Shu scaling + a posteriori first-order fallback (``numerics.positivity``)
     positivity: bool = False
+    #: axes with hydrostatic reconstruction and well-balanced gravity (``numerics.well_balanced``)
+    well_balanced: tuple = ()
+    #: vacuum treatment: cells below this volume fraction are reset to rest at it (0: off)
+    vacuum_fraction: float = 0.0
 
 
 def _sl(x, axis, start, stop):
@@ -98,6 +103,8 @@ def _divergence(scheme, eq, w, dt, dx, q=None, kinds=None):
     wc = w
     for b in range(dim):
         wc = _sl(wc, b, 1, n_pad[b] - 1)
+    wb = scheme.well_balanced if eq.gravity_on else ()
+    kinds = kinds or ((None, None),) * dim
     minus, plus = [], []
     for a in range(dim):
         wa = _crop(w, dim, a, 1, 1)
@@ -106,21 +113,33 @@ def _divergence(scheme, eq, w, dt, dx, q=None, kinds=None):
         half = 0.5 * limiter(back, fwd)
         if scheme.positivity:
             half = _positivity.scale_slopes(eq, wc, half)
-        minus.append(eq.to_conserved(wc - half))
-        plus.append(eq.to_conserved(wc + half))
+        lo_w, hi_w = wc - half, wc + half
+        if a in wb:  # hydrostatic reconstruction of the density
+            phi = _wb.potentials(eq, a, n_pad[a] - 2 * ng, 0, n_pad[a], ng, kinds[a], dx[a], w.dtype)
+            rm, rp = _wb.face_densities(eq, wa, a, limiter, half[0], phi)
+            lo_w, hi_w = lo_w.at[0].set(rm), hi_w.at[0].set(rp)
+        minus.append(eq.to_conserved(lo_w))
+        plus.append(eq.to_conserved(hi_w))
     pred = 0.0
     for a in range(dim):
         pred = pred - (0.5 * dt / dx[a]) * (eq.flux(plus[a], a) - eq.flux(minus[a], a))
     if eq.gravity_on:
-        pred = pred + 0.5 * dt * eq.source(eq.to_conserved(wc))
-        if kinds:
-            pred = mirror_gravity(eq, eq.to_conserved(wc), pred, dt, kinds)
+        qc = eq.to_conserved(wc)
+        if wb:
+            phis = [_wb.potentials(eq, a, n_pad[a] - 2 * ng, 1, n_pad[a] - 1, ng, kinds[a], dx[a], w.dtype) for a in wb]
+            src = _wb.source(eq, qc, wb, phis, dx)
+        else:
+            src = eq.source(qc)
+        pred = pred + 0.5 * dt * _hold_vacuum(scheme, eq, qc, src)
+        # walls on the well-balanced axes reflect the potential itself
+        pred = mirror_gravity(eq, qc, pred, dt, tuple((None, None) if a in wb else k for a, k in enumerate(kinds)))
     if scheme.positivity:
         if q is None:  # a pre-padded state: take the interior from w
             q = eq.to_conserved(_crop(w, dim, -1, ng, ng))
         return _positivity.divergence(
             eq, q, wc, minus, plus, pred, dt, dx,
-            lambda m, p: _face_divergence(eq, numflux, m, p, dx), kinds or ((None, None),) * dim,
+            lambda m, p: _face_divergence(eq, numflux, m, p, dx), kinds,
+            source=lambda qi: gravity_source(scheme, eq, qi, kinds, dx),
         )
     rhs = _face_divergence(eq, numflux, [m + pred for m in minus], [p + pred for p in plus], dx)
     q_half = None
@@ -132,7 +151,7 @@ def _divergence(scheme, eq, w, dt, dx, q=None, kinds=None):
 
 
 #: boundaries whose ghost cells mirror the interior (normal velocity reversed)
-MIRRORING = ("wall", "velocity")
+MIRRORING = _wb.MIRRORING
 
 
 def mirror_gravity(eq, qc, pred, dt, kinds):
@@ -155,13 +174,67 @@ def mirror_gravity(eq, qc, pred, dt, kinds):
     return pred
 
 
+def _hold_vacuum(scheme, eq, q, src):
+    """No gravity in vacuum cells (``numerics.vacuum_fraction``): they are held at rest, and
+    a vacuum that fell onto a free surface at rest would make Rusanov's dissipation
+    (speed ``g dt/2``) lift grains off it."""
+    if scheme.vacuum_fraction <= 0.0:
+        return src
+    return jnp.where(_held(scheme, eq, q)[None], 0.0, src)
+
+
+#: vacuum cells up to this relative excess over ``vacuum_fraction`` are held at rest: the
+#: grains a round-off velocity lifts off a free surface at rest stay in the vacuum cell
+#: instead of falling back (a falling dilute cell gives Rusanov's dissipation a speed
+#: ``|u|`` that pumps more grains off the surface: measured, a layer at rest blows up)
+VACUUM_BAND = 1.0e-3
+
+
+def _held(scheme, eq, q):
+    return q[0] <= scheme.vacuum_fraction * (1.0 + VACUUM_BAND) * eq.material.grain_density
+
+
+def gravity_source(scheme, eq, q, kinds, dx):
+    """The source of interior states ``q``: ``eq.source``, well-balanced along ``scheme.well_balanced``."""
+    if not scheme.well_balanced:
+        return _hold_vacuum(scheme, eq, q, eq.source(q))
+    ng = GHOSTS
+    phis = [_wb.potentials(eq, a, q.shape[a + 1], ng, ng + q.shape[a + 1], ng, kinds[a], dx[a], q.dtype)
+            for a in scheme.well_balanced]
+    return _hold_vacuum(scheme, eq, q, _wb.source(eq, q, scheme.well_balanced, phis, dx))
+
+
+def face_kinds(faces):
+    return tuple((getattr(lo, "kind", None), getattr(hi, "kind", None)) for lo, hi in faces)
+
+
 def step(scheme, eq, faces, q, t, dt, dx):
-    """Advance ``q`` (interior cells, variables first) from ``t`` to ``t + dt``."""
+    """Advance ``q`` (interior cells, variables first) from ``t`` to ``t + dt``.
+
+    Returns ``(q_new, mass_added)``: the mass per unit cell volume the vacuum
+    treatment added (``numerics.vacuum_fraction``; 0 when off).
+    """
     rhs, q_half = flux_divergence(scheme, eq, faces, q, t, dt, dx)
     q_new = q + dt * rhs
     if eq.gravity_on:
-        q_new = q_new + dt * eq.source(q_half)
-    return q_new
+        q_new = q_new + dt * gravity_source(scheme, eq, q_half, face_kinds(faces), dx)
+    if hasattr(eq, "relax"):
+        q_new = eq.relax(q_new, dt)
+    if scheme.vacuum_fraction > 0.0:
+        return vacuum(scheme, eq, q_new)
+    return q_new, jnp.zeros((), q.dtype)
+
+
+def vacuum(scheme, eq, q):
+    """Cells below ``vacuum_fraction`` (volume fraction) are reset to rest at that fraction,
+    with an isotropic distortion (no memory), and cells up to ``VACUUM_BAND`` above it are
+    held at rest (keeping their mass): the dilute region holds still instead of raining
+    grains at ``g t``.  Returns the state and the mass added (sum of density increments)."""
+    rho_v = scheme.vacuum_fraction * eq.material.grain_density
+    held = _held(scheme, eq, q)
+    rho = jnp.maximum(q[0], rho_v)
+    q_new = jnp.where(held[None], eq.rest_state(rho), q)
+    return q_new, jnp.sum(jnp.where(held, rho - q[0], 0.0))
 
 
 def stable_dt(scheme, eq, q, dx):
