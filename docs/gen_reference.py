@@ -346,6 +346,9 @@ def _checks(model) -> list[str]:
     for dec in model.__pydantic_decorators__.model_validators.values():
         if dec.info.mode == "after":
             msgs += [m for m in _raised(dec.func) if m not in msgs]
+    for name, fn in vars(model).items():  # helpers the validators of an enclosing model call (``_check_grid``)
+        if name.startswith("_check_") and callable(fn):
+            msgs += [m for m in _raised(fn) if m not in msgs]
     return msgs
 
 
@@ -408,7 +411,12 @@ NOTES = {
         "Imposed faces (`velocity`, `pressure`) take a *signal*: a constant `value`, plus an optional "
         "table `times`/`values` (linear in between, held after the last time), plus repeated pulses "
         "of `amplitude`, starting at `start`, each `duration` long, every `period`, `count` times, "
-        "of `shape` `half-sine`, `haversine`, `square` or `step`."
+        "of `shape` `half-sine`, `haversine`, `square` or `step`. A `region` limits a `velocity` or "
+        "`pressure` face to a part of it (zero velocity or zero pressure outside; cut cells carry their "
+        "covered fraction). `sleepers` is a pressure face loaded through sleepers by a passing train, "
+        "the signal being the load under the first one. `wall` slips freely, `noslip` holds the grains, "
+        "`friction` lets them slide with the Coulomb traction `coefficient` times the normal stress "
+        "(the approximation is documented in `hertzflow.numerics.boundaries`)."
     ),
     ("initial", "left"): (
         "A granular state gives `volume_fraction` (and `pressure` only with `energy = \"full\"`); an "

@@ -5,6 +5,7 @@ The path of a run (docs/architecture.md): case file -> ``io.config`` ->
 """
 from __future__ import annotations
 
+import jax.numpy as jnp
 import numpy as np
 
 from .equations.compaction_euler import CompactionEuler
@@ -56,6 +57,7 @@ def build_equations(cfg: C.CaseConfig):
             material=mat, gravity=g, dim=d, gravity_on=any(v != 0.0 for v in g),
             relaxation=r.model, relaxation_time=float(r.time), yield_strain=float(ys or 0.0),
             loose_relaxation=bool(r.loose_grains), loose_time=float(r.loose_time),
+            gpr=cfg.numerics.distortion == "gpr",
         )
     return CompactionEuler(
         material=build_material(cfg),
@@ -262,5 +264,7 @@ def body_primitive(cfg: C.CaseConfig, eq, grid: Grid, init) -> np.ndarray:
     w = np.zeros((1 + grid.dim,) + grid.cells)
     w[0] = rho
     if hasattr(eq, "complete_primitive"):
-        return np.asarray(eq.complete_primitive(w))
+        w = np.asarray(eq.complete_primitive(w))
+        # vacuum: the distortion of the reference packing (Hyperelastic.rest_state explains why)
+        w = np.where(inside[None], w, np.asarray(eq.to_primitive(eq.rest_state(jnp.asarray(rho)))))
     return w

@@ -262,6 +262,13 @@ class Simulation:
         else:
             ds = _dataset(self, snapshots, attrs)
             ds.attrs.update(status=status_text, steps=stats["steps"], **self._accounting(stats))
+        from .analysis import repose
+
+        deposit = repose.for_case(self, ds) if status_text == "completed" else {}
+        if deposit:
+            ds.attrs.update(deposit)
+            if writer:
+                writer.set_attrs(**deposit)
         if exact:
             errs = {f"l1_error_{k}": v for k, v in exact_for_case.l1_errors(self, ds).items()}
             ds.attrs.update(errs)

@@ -80,6 +80,8 @@ class Hyperelastic:
     yield_strain: float = 0.0
     loose_relaxation: bool = static(False)
     loose_time: float = 0.0
+    #: the Godunov-Peshkov-Romenski term ``u_k (dA_ij/dx_k - dA_ik/dx_j)`` (``numerics.distortion = "gpr"``)
+    gpr: bool = static(False)
 
     energy = "barotropic"
     full = False
@@ -130,8 +132,22 @@ class Hyperelastic:
         return _pack(w, items)
 
     def rest_state(self, rho):
-        """Conserved state of grains at rest with density ``rho`` and an isotropic distortion."""
-        return self.to_conserved(jnp.stack([rho] + [jnp.zeros_like(rho)] * self.dim))
+        """Conserved state of a vacuum cell: grains at rest with density ``rho`` and the
+        distortion ``A = I`` of the reference packing (not ``(rho/rho_0)^(1/d) I``).
+
+        The energy sees ``A`` only through its unimodular part, so the scale of a
+        vacuum cell's ``A`` is free; it is chosen equal to that of the grains next to
+        it (``alpha ~ alpha_c0``): the fluxes of ``A`` across a free surface then mix
+        two nearly equal isotropic distortions.  With ``(rho/rho_0)^(1/d) I`` (1e-3 I
+        at ``alpha = 1e-6``) the transport of ``A_xx`` but not ``A_yy`` out of a
+        spreading surface cell makes a spurious shear of order one there, and the
+        dilatancy turns it into a contact pressure of 1e9 Pa: measured, a collapsing
+        column explodes at 50 m/s in 0.06 s."""
+        z = jnp.zeros_like(rho)
+        one = jnp.ones_like(rho)
+        d = self.dim
+        A = [one if i == j else z for i in range(d) for j in range(d)]
+        return jnp.stack([rho] + [z] * d + A)
 
     def to_primitive(self, q):
         rho = q[0]
@@ -323,6 +339,46 @@ class Hyperelastic:
         rho = q[0]
         return (rho > 0.0) & (rho <= self.material.grain_density) & (determinant(self.distortion(q)) > 0.0)
 
+    # -- the GPR term -------------------------------------------------------------
+    def nonconservative(self, w, dx, ng):
+        """``-u_k (dA_ij/dx_k - dA_ik/dx_j)`` over the interior from padded primitive states ``w``.
+
+        The term of the Godunov-Peshkov-Romenski form (Peshkov and Romenski 2016;
+        Dumbser et al. 2016) that vanishes where ``curl A = 0``; with it the
+        distortion obeys the transport law ``DA/Dt + A grad(u) = 0`` even where
+        the involution has drifted.  Without it, the components ``A_ij`` with
+        ``j != k`` are not carried by the velocity ``u_k`` (their characteristic
+        speed along ``x_k`` is 0, not ``u_k``): a body that moves across the grid
+        leaves part of its distortion behind, and the mismatch reads as shear
+        strain.  Central differences of the cell values (second order in space,
+        first in time: added with the flux divergence).
+        """
+        d = self.dim
+        n = [w.shape[a + 1] - 2 * ng for a in range(d)]
+
+        def interior(x, skip=None):
+            for b in range(d):
+                if b != skip:
+                    x = jax.lax.slice_in_dim(x, ng, ng + n[b], axis=b)
+            return x
+
+        def deriv(field, k):
+            f = interior(field, skip=k)
+            hi = jax.lax.slice_in_dim(f, ng + 1, ng + 1 + n[k], axis=k)
+            lo = jax.lax.slice_in_dim(f, ng - 1, ng - 1 + n[k], axis=k)
+            return (hi - lo) / (2.0 * dx[k])
+
+        u = [interior(w[1 + k]) for k in range(d)]
+        out = [jnp.zeros_like(u[0])] * (1 + d)
+        for i in range(d):
+            for j in range(d):
+                t = 0.0
+                for k in range(d):
+                    if k != j:
+                        t = t + u[k] * (deriv(w[self.a_index(i, j)], k) - deriv(w[self.a_index(i, k)], j))
+                out.append(-t)
+        return jnp.stack(out)
+
     # -- irreversibility: relaxation of the distortion (model.md section 2) ------
     def relax(self, q, dt):
         """Relax the shear part of ``A`` towards isotropy, keeping ``det A`` (operator split, after the step).
@@ -366,10 +422,15 @@ class Hyperelastic:
             theta = jnp.where(loose, jnp.maximum(theta, fl), theta)
         B = [[(1.0 - theta) * Ah[i][j] + theta * R[i][j] for j in range(d)] for i in range(d)]
         scale = s / determinant(B) ** (1.0 / d)
+        # a distortion that is no longer invertible (det A <= 0: dilute grains sheared by a
+        # flux difference) cannot be relaxed keeping det A: such cells restart isotropic
+        iso = (q[0] / self.reference_density) ** (1.0 / d)
+        broken = ~(det > 0.0) | ~jnp.isfinite(scale)
         out = q
         for i in range(d):
             for j in range(d):
-                out = out.at[self.a_index(i, j)].set(B[i][j] * scale)
+                new = jnp.where(broken, iso if i == j else 0.0, B[i][j] * scale)
+                out = out.at[self.a_index(i, j)].set(new)
         return out
 
     # -- output -------------------------------------------------------------

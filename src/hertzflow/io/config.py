@@ -143,6 +143,12 @@ class NumericsConfig(_Strict):
         "stay at rest (barotropic hertz and granular materials, MUSCL-Hancock); 'auto': on where it applies, "
         "along gravity axes that are not periodic",
     )
+    distortion: Literal["conservative", "gpr"] = Field(
+        "conservative",
+        description="granular model: evolve the distortion A in conservative form, or add the "
+        "Godunov-Peshkov-Romenski term u_k (dA_ij/dx_k - dA_ik/dx_j) so that A is carried by the flow "
+        "where curl A has drifted",
+    )
     vacuum_fraction: Annotated[float, Field(ge=0, lt=0.01)] = Field(
         0.0,
         description="vacuum treatment: after every step, cells below this volume fraction are reset to rest at it "
@@ -312,10 +318,10 @@ class BoundaryConfig(_Strict):
         """Checks of regions and sleepers against the grid (called by ``CaseConfig``)."""
         d = len(grid.cells)
 
-        def inside(key, iv, b):
-            lo, hi = grid.lower[b], grid.upper[b]
+        def inside(name, key, iv, b):
+            lo, hi, along = grid.lower[b], grid.upper[b], "xyz"[b]
             if not (lo <= iv[0] and iv[1] <= hi):
-                raise ValueError(f"{key} = {iv}: must lie in the grid along {'xyz'[b]}, [{lo}, {hi}]")
+                raise ValueError(f"boundary.{name}.{key} = {iv}: must lie in the grid along {along}, [{lo}, {hi}]")
 
         for name in (f"{a}_{s}" for a in "xyz"[:d] for s in ("lower", "upper")):
             f = getattr(self, name)
@@ -323,13 +329,14 @@ class BoundaryConfig(_Strict):
             across = [b for b in range(d) if b != own]
             region = getattr(f, "region", None)
             if region is not None:
+                axes = ", ".join("xyz"[b] for b in across) or "none in 1D"
                 if len(region) != len(across):
                     raise ValueError(
                         f"boundary.{name}.region = {region}: needs {len(across)} interval(s) [lo, hi], one per "
-                        f"transverse axis ({', '.join('xyz'[b] for b in across) or 'none in 1D'})"
+                        f"transverse axis ({axes})"
                     )
                 for i, (iv, b) in enumerate(zip(region, across)):
-                    inside(f"boundary.{name}.region[{i}]", iv, b)
+                    inside(name, f"region[{i}]", iv, b)
             if f.type != "sleepers":
                 continue
             if d == 1:
@@ -348,7 +355,7 @@ class BoundaryConfig(_Strict):
                 if d != 3:
                     raise ValueError(f"boundary.{name}.extent = {f.extent}: only in 3D (the sleeper length)")
                 (other,) = [b for b in across if b != track]
-                inside(f"boundary.{name}.extent", f.extent, other)
+                inside(name, "extent", f.extent, other)
 
 
 # -- initial condition ----------------------------------------------------------

@@ -1,12 +1,85 @@
 """Boundary conditions per face, filling ghost cells of primitive variables.
 
-Registered by the names used in case files (PyClaw style): ``transmissive``
-(zero-gradient extrapolation), ``wall`` (reflective), ``periodic``,
-``velocity`` (a piston: mirrored state with normal velocity ``2 u_b - u``, so
-the face moves at ``u_b(t)``) and ``pressure`` (imposed normal stress:
-ghost density with ``p(rho_b) = p_b(t)``, velocity from the outgoing Riemann
-invariant ``u -+ w(rho)``, exact for a rarefaction, Toro 2009 sec. 6.3).
-Ghosts are filled axis by axis, so corners are consistent in 2D/3D.
+Registered by the names used in case files (PyClaw style):
+
+* ``transmissive``: zero-gradient extrapolation (ghosts copy the edge cell);
+* ``periodic``: ghosts from the opposite face;
+* ``wall``: reflective, free-slip: ghosts mirror the interior (``eq.mirror``
+  where the equations have one, so the distortion of the hyperelastic model
+  mirrors too), normal velocity reversed, tangential velocity kept;
+* ``noslip``: a wall at rest that also holds the grains: the mirror image with
+  *every* velocity component reversed, so the face velocity is zero (normal
+  and tangential);
+* ``friction``: a Coulomb frictional wall of coefficient ``mu`` (below);
+* ``velocity``: a piston: mirrored state with normal velocity ``2 u_b - u``,
+  so the face moves at ``u_b(t)``;
+* ``pressure``: imposed normal stress: ghost density with ``p(rho_b) =
+  p_b(t)``, velocity from the outgoing Riemann invariant ``u -+ w(rho)``, exact
+  for a rarefaction (Toro 2009 sec. 6.3);
+* ``sleepers``: a pressure face loaded by a train through ``number`` sleepers
+  (below).
+
+Loaded faces limited to a region: a ``velocity`` or ``pressure`` face carries a
+per-face-cell ``weight`` in [0, 1], the fraction of the face cell inside the
+case file's ``region`` (computed by ``assemble.build_faces`` from the grid);
+the imposed value is ``weight * signal(t)``: zero velocity (a wall) or zero
+pressure (a traction-free surface) outside the region, a cut cell carries its
+covered fraction.  Without a region the weight is the scalar 1.
+
+Coulomb friction (``friction``).  The normal direction is a wall (mirror
+image).  Tangentially the wall lets the grains slide with the traction
+
+    tau = mu sigma_n,   sigma_n = max(0, -sigma_nn),
+
+``sigma_nn`` the normal stress of the edge cell (``-p`` for the compaction
+Euler equations), and holds them when less is needed.  Ghosts only set states,
+so the traction is imposed through the numerical flux: the ghost's shear
+stress is the mirror image of the interior's, so the central part of the
+Rusanov flux (or HLL, which equals Rusanov at a mirrored face) carries no
+shear traction, and a jump ``J`` of the tangential velocity between the two
+face states gives the dissipative traction ``s rho J / 2`` (plus ``rho u_n
+u_t J/(2 u_t)``, which vanishes with ``u_n`` at the wall).  The ghost is set
+so that the face jump is
+
+    J = 2 beta u_t,   beta = min(1, mu sigma_n / (s rho |u_t|)),
+
+``s`` the Rusanov speed ``eq.max_speed`` of the edge cell along the normal,
+``rho``, ``u_t`` its density and tangential velocity: the traction is then
+``mu sigma_n`` while sliding (``beta < 1``), and ``beta = 1`` (the no-slip
+jump ``2 u_t``) when holding the grains needs less.  With first-order
+reconstruction the ghost is ``u_t^g = (1 - 2 beta) u_t``.  With MUSCL-Hancock
+the limited slope of the edge cell would eat part of a small jump (with
+minmod, half of it as soon as the velocity grows away from the wall: a layer
+then slides with half the friction); the ghosts are therefore the mirror
+image shifted by ``x``, ``u_t^g,k = u_t,k - x``, with ``x`` the cell-average
+jump whose limited reconstruction leaves ``J`` at the face: ``x - lim(x,
+|d|)/2 = J`` (``d`` the difference between the edge cell and the next one),
+solved in closed form for minmod, van Leer and MC (bisection for other
+limiters); the shifted mirror makes the two face states differ by exactly
+``J`` whatever the sign of ``d``.  Approximations: ``beta`` and ``s`` use the
+edge cell, not the face states (``s`` in the flux is the larger of the two
+face states' speeds; equal for states at rest normally), and the Hancock
+predictor moves both face states by nearly, not exactly, the same amount.
+Measured: the flux traction is ``mu sigma_n`` to 1e-9 at the reconstructed
+faces, and a sliding layer decelerates at 0.975 ``mu g`` (0.97: the weight
+the edge cell carries) for minmod, van Leer and MC (``tests/test_boundaries.py``).
+``mu = 0`` is the free-slip ``wall`` exactly (``beta = 0``, ``x = 0``); where
+``|u_t| = 0``, ``beta = 1`` (0 if also ``mu sigma_n = 0``: the same ghost).
+
+Sleepers (``sleepers``): sleeper ``n = 0 .. number-1`` covers ``first + n
+spacing -+ width/2`` along the track axis (and ``extent`` along the third axis
+in 3D, by default the whole face) and carries ``p_b(t - n spacing/speed)``,
+``p_b`` the signal of the first sleeper: a train at ``speed`` passing the
+sleepers one after the other.  Stored per face cell as a ``weight`` (covered
+fraction) and a ``delay``; a cell cut by two sleepers (a gap narrower than a
+cell) takes the sum of their fractions and the delay of the one covering more
+of it.  Outside the sleepers the face is traction-free (pressure 0); ghosts
+as for ``pressure`` with the per-cell pressure.
+
+Ghosts are filled axis by axis, so corners are consistent in 2D/3D; per-cell
+arrays are extended into the ghost layers of the axes filled before (edge
+values).  ``kind`` is the registered name; ``numerics.well_balanced.MIRRORING``
+lists the faces whose ghosts mirror the interior (mirrored gravity there).
 """
 from __future__ import annotations
 
@@ -15,7 +88,7 @@ import jax.numpy as jnp
 
 from ..grid import GHOSTS
 from ..materials import thermo
-from ..pytree import pytree_dataclass
+from ..pytree import pytree_dataclass, static
 from .signals import Signal
 from ..registry import registrar
 
@@ -60,37 +133,156 @@ class Periodic:
         return _take(w, axis, n - ng, n) if side == 0 else _take(w, axis, 0, ng)
 
 
+def _fit(x, shape, axis):
+    """A per-face-cell array (size 1 along ``axis``) extended to the transverse ``shape`` of the
+    ghost block: axes already padded (filled before ``axis``) get their ghost layers by edge values."""
+    x = jnp.asarray(x)
+    if x.ndim == 0:
+        return x
+    pads = [(0, 0) if b == axis or n == s else ((s - n) // 2, (s - n) // 2)
+            for b, (n, s) in enumerate(zip(x.shape, shape))]
+    return jnp.pad(x, pads, mode="edge") if any(p != (0, 0) for p in pads) else x
+
+
+def _mirror(eq, g, axis):
+    """Mirror image of the states ``g`` across a plane normal to ``axis`` (normal velocity reversed)."""
+    if hasattr(eq, "mirror"):  # tensor state (hyperelastic: the distortion A) mirrors too
+        return eq.mirror(g, axis)
+    return g.at[1 + axis].set(-g[1 + axis])
+
+
 @register_boundary("velocity")
 @pytree_dataclass
 class ImposedVelocity:
-    """Face moving with normal velocity ``u_b(t)`` [m/s] (a piston); 0 is a wall."""
+    """Face moving with normal velocity ``weight * u_b(t)`` [m/s] (a piston); 0 is a wall."""
 
     velocity: Signal = Signal()
+    #: fraction of each face cell inside the loaded region (scalar 1: the whole face)
+    weight: object = 1.0
 
     def ghosts(self, eq, w, axis, side, t, ng):
         g = _edge(w, axis, side, ng)
-        ub = self.velocity(t)
-        if hasattr(eq, "mirror"):  # tensor state (hyperelastic: the distortion A) mirrors too
-            return eq.mirror(g, axis).at[1 + axis].add(2.0 * ub)
-        return g.at[1 + axis].set(2.0 * ub - g[1 + axis])
+        ub = _fit(self.weight, g.shape[1:], axis) * self.velocity(t)
+        return _mirror(eq, g, axis).at[1 + axis].add(2.0 * ub)
 
 
 @register_boundary("wall")
 @pytree_dataclass
 class Wall(ImposedVelocity):
-    """Reflective wall at rest (a piston with zero velocity)."""
+    """Reflective wall at rest (a piston with zero velocity): free slip."""
+
+
+@register_boundary("noslip")
+@pytree_dataclass
+class NoSlip:
+    """Wall at rest holding the grains: mirror image with every velocity component reversed."""
+
+    def ghosts(self, eq, w, axis, side, t, ng):
+        g = _edge(w, axis, side, ng)
+        d = eq.dim
+        return _mirror(eq, g, axis).at[1 : 1 + d].set(-g[1 : 1 + d])
+
+
+def _minmod_inverse(J, D):
+    # x - min(x, D)/2 = J:  x = 2J while 2J <= D, else J + D/2
+    return jnp.where(2.0 * J <= D, 2.0 * J, J + 0.5 * D)
+
+
+def _vanleer_inverse(J, D):
+    # x - xD/(x + D) = x^2/(x + D) = J
+    return 0.5 * (J + jnp.sqrt(J * J + 4.0 * J * D))
+
+
+def _mc_inverse(J, D):
+    # x - min(2x, 2D, (x + D)/2)/2 = J: 0 for x <= D/3, (3x - D)/4 up to x = 3D, then x - D
+    return jnp.where(J > 0.0, jnp.where(J <= 2.0 * D, (4.0 * J + D) / 3.0, J + D), 0.0)
+
+
+#: per limiter (numerics.reconstruction): the cell-average jump x >= 0 whose limited face jump is J >= 0,
+#: next to an interior difference D >= 0
+_INVERSE_JUMP = {"minmod": _minmod_inverse, "vanleer": _vanleer_inverse, "mc": _mc_inverse}
+
+
+@register_boundary("friction")
+@pytree_dataclass
+class Friction:
+    """Coulomb frictional wall: the face jump of the tangential velocity is ``2 beta u_t`` with
+    ``beta = min(1, mu sigma_n / (s rho |u_t|))`` (module docstring): the shear traction is
+    ``mu sigma_n`` while sliding, no-slip below it."""
+
+    #: friction coefficient mu [-]
+    coefficient: float = 0.0
+    #: the scheme's reconstruction and limiter: the ghost is chosen so that the *reconstructed* face jump is right
+    reconstruction: str = static("muscl-hancock")
+    limiter: str = static("minmod")
+
+    def slip(self, eq, edge, axis):
+        """``beta`` of the edge cells (primitive ``edge``, one layer along ``axis``)."""
+        d = eq.dim
+        q = eq.to_conserved(edge)
+        if hasattr(eq, "stress"):
+            sigma_nn = eq.stress(q)[axis][axis]
+        else:
+            sigma_nn = -eq.pressure(q)
+        sigma_n = jnp.maximum(-sigma_nn, 0.0)
+        ut = jnp.sqrt(sum(edge[1 + b] * edge[1 + b] for b in range(d) if b != axis))
+        needed = eq.max_speed(q, axis) * edge[0] * ut  # the traction of the no-slip jump 2 u_t (beta = 1)
+        tiny = jnp.finfo(edge.dtype).tiny
+        return jnp.minimum(1.0, self.coefficient * sigma_n / jnp.maximum(needed, tiny))
+
+    def average_jump(self, jump, d):
+        """The jump ``x`` of cell averages (edge minus ghost) whose limited reconstruction leaves the
+        face jump ``jump``: ``x - lim(x, |d|)/2 = |jump|`` (sign of ``jump``), ``d`` the interior difference
+        next to the edge cell; ghosts ``u_k - x`` make this hold whatever the sign of ``d``."""
+        if self.reconstruction == "godunov":
+            return jump
+        target, slope = jnp.abs(jump), jnp.abs(d)
+        if self.limiter in _INVERSE_JUMP:
+            x = _INVERSE_JUMP[self.limiter](target, slope)
+        else:  # another limiter: bisection, face_jump(J) <= J <= face_jump(J + |d|), face_jump monotone
+            from .reconstruction import LIMITERS
+
+            lim = LIMITERS[self.limiter]
+            lo, hi = target, target + slope
+            for _ in range(60):
+                mid = 0.5 * (lo + hi)
+                good = mid - 0.5 * lim(mid, slope) >= target
+                lo, hi = jnp.where(good, lo, mid), jnp.where(good, mid, hi)
+            x = jnp.where(target - 0.5 * lim(target, slope) >= target, target, hi)
+        return jnp.sign(jump) * x
+
+    def ghosts(self, eq, w, axis, side, t, ng):
+        g = _edge(w, axis, side, ng)
+        out = _mirror(eq, g, axis)
+        tangential = [b for b in range(eq.dim) if b != axis]
+        if not tangential:
+            return out
+        n = w.shape[axis + 1]
+        edge = _replicate(w, axis, side, 1)
+        inner = _take(w, axis, 1, 2) if side == 0 else _take(w, axis, n - 2, n - 1)
+        beta = self.slip(eq, edge, axis)
+        for b in tangential:
+            x = self.average_jump(2.0 * beta * edge[1 + b], inner[1 + b] - edge[1 + b])
+            out = out.at[1 + b].set(g[1 + b] - x)
+        return out
 
 
 @register_boundary("pressure")
 @pytree_dataclass
 class ImposedPressure:
-    """Face loaded by the normal pressure ``p_b(t)`` [Pa] (a load pulse)."""
+    """Face loaded by the normal pressure ``weight * p_b(t)`` [Pa] (a load pulse)."""
 
     pressure: Signal = Signal()
+    #: fraction of each face cell inside the loaded region (scalar 1: the whole face)
+    weight: object = 1.0
+
+    def load(self, t):
+        """The imposed pressure per face cell (or a scalar)."""
+        return self.weight * self.pressure(t)
 
     def ghosts(self, eq, w, axis, side, t, ng):
         g = _replicate(w, axis, side, ng)
-        pb = self.pressure(t)
+        pb = _fit(self.load(t), g.shape[1:], axis)
         rho_i, un_i = g[0], g[1 + axis]
         # Outgoing invariant: across the wave entering through the lower face
         # u - w is constant (u + w at the upper face).
@@ -106,6 +298,19 @@ class ImposedPressure:
             rho_b = eq.material.density_from_cold_pressure(jnp.broadcast_to(pb, rho_i.shape), rho_i)
             un_b = un_i + sign * eq.material.riemann_invariant_increment(rho_i, rho_b)
         return g.at[0].set(rho_b).at[1 + axis].set(un_b)
+
+
+@register_boundary("sleepers")
+@pytree_dataclass
+class SleeperLoad(ImposedPressure):
+    """Train load through sleepers: ``weight * p_b(t - delay)`` per face cell (module docstring);
+    ``pressure`` is the signal of the first sleeper."""
+
+    #: per face cell: arrival delay ``n spacing / speed`` of the sleeper over it [s]
+    delay: object = 0.0
+
+    def load(self, t):
+        return self.weight * self.pressure(t - self.delay)
 
 
 def pad(eq, faces, w, t, ng=GHOSTS):

@@ -81,6 +81,13 @@ def _face_divergence(eq, numflux, minus, plus, dx):
 
 
 def _divergence(scheme, eq, w, dt, dx, q=None, kinds=None):
+    rhs, q_half = _divergence_fluxes(scheme, eq, w, dt, dx, q, kinds)
+    if getattr(eq, "gpr", False):
+        rhs = rhs + eq.nonconservative(w, dx, GHOSTS)
+    return rhs, q_half
+
+
+def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
     dim = eq.dim
     ng = GHOSTS
     n_pad = w.shape[1:]

@@ -38,7 +38,7 @@ def study_kind(path) -> str | None:
     from ..io.config import CaseError
 
     # import the study modules so that they register themselves
-    from . import chain_riemann, wave_speed  # noqa: F401
+    from . import chain_riemann, piles, wave_speed  # noqa: F401
 
     if kind not in STUDIES:
         raise CaseError(f"study = {kind!r}: allowed {sorted(STUDIES)}")

@@ -1,0 +1,102 @@
+"""Free surface and angle of repose of a deposit (model.md section 3).
+
+The free surface is the contour ``alpha = alpha_c0 / 2`` (half the contact
+threshold): in every vertical column of cells, the height at which the volume
+fraction, scanned from the top, first reaches that level (linear
+interpolation between cell centres).  The angle of repose is the slope of a
+least-squares line through the surface heights against the horizontal
+distance from the pile axis, fitted over the *middle of the flank*: the points
+whose height lies between ``lo`` and ``hi`` (default 25 % and 75 %) of the way
+from the foot (the lowest surface height, a layer or the floor) to the peak.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+
+@dataclasses.dataclass
+class Repose:
+    angle: float  # degrees; nan where the flank has fewer than 3 points
+    slope: float
+    intercept: float
+    r: np.ndarray  # horizontal distances of the fitted points [m]
+    h: np.ndarray  # their surface heights [m]
+    residual: float  # rms distance of the fitted points from the line [m]
+    peak: float
+    foot: float
+
+
+def surface_height(alpha, heights, level):
+    """Height of the free surface in every column: ``alpha`` has the vertical axis last.
+
+    Columns without grains above ``level`` get 0 (the floor)."""
+    a = np.asarray(alpha, float)
+    y = np.asarray(heights, float)
+    above = a >= level
+    any_ = above.any(axis=-1)
+    # index of the highest cell at or above the level
+    top = a.shape[-1] - 1 - np.argmax(above[..., ::-1], axis=-1)
+    top = np.where(any_, top, 0)
+    nxt = np.minimum(top + 1, a.shape[-1] - 1)
+    a0 = np.take_along_axis(a, top[..., None], -1)[..., 0]
+    a1 = np.take_along_axis(a, nxt[..., None], -1)[..., 0]
+    y0, y1 = y[top], y[nxt]
+    frac = np.where((nxt > top) & (a0 > a1), (a0 - level) / np.where(a0 > a1, a0 - a1, 1.0), 0.0)
+    h = y0 + np.clip(frac, 0.0, 1.0) * (y1 - y0)
+    return np.where(any_, h, 0.0)
+
+
+def angle_of_repose(r, h, lo=0.25, hi=0.75) -> Repose:
+    """Fit the flank ``h(r)`` between ``lo`` and ``hi`` of the way from foot to peak."""
+    r = np.ravel(np.asarray(r, float))
+    h = np.ravel(np.asarray(h, float))
+    peak, foot = float(h.max()), float(h.min())
+    band = (h >= foot + lo * (peak - foot)) & (h <= foot + hi * (peak - foot))
+    rr, hh = r[band], h[band]
+    if len(rr) < 3 or np.ptp(rr) == 0:
+        return Repose(float("nan"), float("nan"), float("nan"), rr, hh, float("nan"), peak, foot)
+    slope, intercept = np.polyfit(rr, hh, 1)
+    res = float(np.sqrt(np.mean((hh - (slope * rr + intercept)) ** 2)))
+    return Repose(float(np.degrees(np.arctan(abs(slope)))), float(slope), float(intercept), rr, hh, res, peak, foot)
+
+
+def deposit(ds, up, axis_point, level, time=-1):
+    """``(r, surface height)`` of every column of snapshot ``time`` of a result dataset.
+
+    ``up``: index of the vertical axis; ``axis_point``: horizontal coordinates of the
+    pile axis (the distance ``r`` is measured from it)."""
+    dims = [d for d in ("x", "y", "z") if d in ds.dims]
+    vert = dims[up]
+    horiz = [d for d in dims if d != vert]
+    a = ds["volume_fraction"].isel(time=time).transpose(*horiz, vert).values
+    h = surface_height(a, ds[vert].values - float(ds[vert].values[0] - 0.5 * (ds[vert].values[1] - ds[vert].values[0])), level)
+    grids = np.meshgrid(*[ds[d].values for d in horiz], indexing="ij")
+    r = np.sqrt(sum((g - c) ** 2 for g, c in zip(grids, axis_point)))
+    return r, h
+
+
+def for_case(sim, ds) -> dict:
+    """Attributes of a deposit run (``initial.type = 'body'``, 2D/3D): the angle of repose of
+    the last snapshot and, when the run settled and held, how far its surface moved."""
+    cfg = sim.cfg
+    if cfg.initial.type != "body" or sim.grid.dim < 2:
+        return {}
+    from ..assemble import body_surface  # noqa: F401  (same axis convention)
+
+    up = next(a for a, v in enumerate(cfg.physics.gravity) if v != 0.0)
+    centre = list(cfg.initial.center) or [0.0] * (sim.grid.dim - 1)
+    level = 0.5 * float(sim.eq.material.critical_volume_fraction)
+    r, h = deposit(ds, up, centre, level)
+    fit = angle_of_repose(r, h)
+    out = dict(angle_of_repose=fit.angle, angle_of_repose_residual=fit.residual, deposit_height=fit.peak)
+    st = ds.attrs.get("settled_time")
+    if st is not None and len(ds.time) > 1:
+        k = int(np.argmin(np.abs(ds.time.values - float(st))))
+        if k < len(ds.time) - 1:
+            _, h0 = deposit(ds, up, centre, level, time=k)
+            out["surface_motion"] = float(np.max(np.abs(h - h0)))
+            out["surface_motion_cells"] = out["surface_motion"] / sim.grid.dx[up]
+            out["hold_time"] = float(ds.time.values[-1] - ds.time.values[k])
+    return out
