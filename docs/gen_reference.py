@@ -552,7 +552,7 @@ def studies_reference(main_anchors) -> list[str]:
         "(`hertzflow run` dispatches on it).",
     ]
     try:
-        from hertzflow.studies import chain_riemann, wave_speed
+        from hertzflow.studies import chain_riemann, piles, wave_speed
     except Exception as err:  # pragma: no cover - the studies are part of the package
         return out + ["", f"(the study models could not be imported: {type(err).__name__})"]
     out += _study(wave_speed, wave_speed.WaveSpeedStudy, main_anchors, "wave_speed",
@@ -561,6 +561,10 @@ def studies_reference(main_anchors) -> list[str]:
                   "All the keys of a simulation case (1D, `model = \"hertz\"`, `energy = \"barotropic\"`, "
                   "`initial.type = \"riemann\"` with a right-going shock), plus:")
     out += _check_list(_raised(chain_riemann.load, ("CaseError",)),
+                       "Checked when the study loads (the message you get when it fails):")
+    out += _study(piles, piles._StudyKeys, main_anchors, "piles",
+                  "All the keys of a 2D/3D simulation case with `initial.type = \"body\"` (the base case), plus:")
+    out += _check_list(_raised(piles.load, ("CaseError",)),
                        "Checked when the study loads (the message you get when it fails):")
     return out
 

@@ -45,6 +45,49 @@ def main():
         )
     (FIG / "tables.md").write_text("\n".join(tables))
     print((FIG / "tables.md").read_text())
+    layer_at_rest(FIG / "layer_at_rest.png")
+    deposits()
+
+
+def layer_at_rest(path):
+    """The 1D layer of tests/test_well_balanced.py over 1 s, with and without well-balancing."""
+    import importlib.util
+
+    import matplotlib.pyplot as plt
+
+    spec = importlib.util.spec_from_file_location("twb", ROOT / "tests" / "test_well_balanced.py")
+    twb = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(twb)
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    for wb, label in ((True, "well-balanced"), (False, "standard MUSCL-Hancock")):
+        c = twb.layer_case(wb=wb)
+        c["time"]["outputs"] = 20
+        ds = run(c)
+        grains = ds["volume_fraction"] > 0.3
+        speed = np.abs(ds["velocity"]).where(grains).max("x").values
+        ax.semilogy(ds.time.values[1:], speed[1:], "o-", ms=3, label=label)
+    ax.axhline(1e-6, color="k", ls=":", label="criterion 1e-6 m/s")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("largest grain speed [m/s]")
+    ax.set_title("0.4 m granite layer at rest under gravity (40 cells, walls)", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def deposits():
+    """The deposit examples and studies (slow: about half an hour on 2 cores)."""
+    from hertzflow.studies import piles
+
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in ("column_collapse_2d", "column_collapse_3d"):
+            run(ROOT / "examples" / f"{name}.toml", output=tmp)
+            for f in list(Path(tmp).glob(f"{name}*.png")) + list(Path(tmp).glob(f"{name}*.gif")):
+                shutil.copy(f, FIG / f.name)
+        for name in ("pile_stability_2d", "repose_study_2d"):
+            piles.run(ROOT / "examples" / f"{name}.toml", output=tmp)
+            shutil.copy(Path(tmp) / f"{name}.png", FIG / f"{name}.png")
 
 
 if __name__ == "__main__":

@@ -29,7 +29,7 @@ def layer_case(model="hertz", dim=1, cells=40, wb=True, end=1.0):
         name="layer", material=mat,
         grid=dict(lower=[0.0] * dim, upper=([0.1] if dim == 2 else []) + [0.5], cells=([4] if dim == 2 else []) + [cells]),
         time=dict(end=end, outputs=1), physics=dict(gravity=[0.0] * (dim - 1) + [-9.81]),
-        numerics=dict(well_balanced=wb, vacuum_fraction=1e-6), boundary=boundary,
+        numerics=dict(well_balanced=wb, vacuum_fraction=1e-8), boundary=boundary,
         # surface at 0.4 m: on a cell face for 20 and 40 cells over 0.5 m
         initial=dict(type="body", shape="layer", height=0.4), output=dict(exact=False),
     )

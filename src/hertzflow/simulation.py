@@ -120,7 +120,8 @@ class Simulation:
         checkpoints = out_dir is not None and cfg.output.checkpoints
         snapshots = []  # in memory when not writing to disk
         writer = vtk_series = None
-        stats = dict(steps=0, wall=0.0, compile=0.0, mass_added=0.0, ke_peak=0.0, settled_time=np.nan)
+        stats = dict(steps=0, wall=0.0, compile=0.0, mass_added=0.0, ke_peak=0.0, settled_time=np.nan,
+                     below_since=np.inf)
 
         probe_idx, probe_meta = self.probe_cells()
         probe_names = self.field_names if probe_meta else ()
@@ -131,7 +132,8 @@ class Simulation:
             c = self._load_checkpoint(Path(output))  # every process reads it; process 0 writes
             q = self.place(c.q)
             t, stats["steps"], done = c.t, c.steps, c.snapshots
-            stats.update(mass_added=c.mass_added, ke_peak=c.ke_peak, settled_time=c.settled_time)
+            stats.update(mass_added=c.mass_added, ke_peak=c.ke_peak, settled_time=c.settled_time,
+                         below_since=c.below_since)
             if len(c.probe_times):
                 pending = {"t": [c.probe_times], "q": [c.probe_samples]}
             if out_dir is not None:
@@ -173,7 +175,8 @@ class Simulation:
                 pq = np.concatenate(pending["q"]) if pending["q"] else np.zeros((0, self.eq.nvar, len(probe_meta or ())))
                 ck.save(out_dir, cfg.name, ck.Checkpoint(to_host(q), t, stats["steps"], writer.count,
                                                            self.resolved, __version__, writer.probe_count, pt, pq,
-                                                           stats["mass_added"], stats["ke_peak"], stats["settled_time"]))
+                                                           stats["mass_added"], stats["ke_peak"], stats["settled_time"],
+                                                           stats["below_since"]))
                 stats["last_checkpoint"] = _time.perf_counter()
 
         if not restart:
@@ -203,15 +206,18 @@ class Simulation:
                     if probe_meta:
                         chunk = min(chunk, PROBE_CAPACITY)
                         out = advance(self.scheme, self.eq, self.faces, q, t, t_out, chunk, dx, dt_min, probe_idx,
-                                      PROBE_CAPACITY, settle=watch, ke_peak=stats["ke_peak"])
+                                      PROBE_CAPACITY, settle=watch, ke_peak=stats["ke_peak"],
+                                      window=cfg.time.settle_window, below_since=stats["below_since"])
                     else:
                         out = advance(self.scheme, self.eq, self.faces, q, t, t_out, chunk, dx, dt_min,
-                                      settle=watch, ke_peak=stats["ke_peak"])
+                                      settle=watch, ke_peak=stats["ke_peak"],
+                                      window=cfg.time.settle_window, below_since=stats["below_since"])
                     q, t_dev = out["q"], out["t"]
                     status = int(to_host(out["status"]))
                     n = int(to_host(out["steps"]))
                     stats["mass_added"] += float(to_host(out["mass_added"])) * self.grid.cell_volume
                     stats["ke_peak"] = float(to_host(out["ke_peak"]))
+                    stats["below_since"] = float(to_host(out["below_since"]))
                     if probe_meta:
                         good = n if status in (0, 1, SETTLED) else n - 1  # not the sample of a failed step
                         pending["t"].append(to_host(out["times"])[:good])

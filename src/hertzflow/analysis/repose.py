@@ -90,7 +90,12 @@ def for_case(sim, ds) -> dict:
     level = 0.5 * float(sim.eq.material.critical_volume_fraction)
     r, h = deposit(ds, up, centre, level)
     fit = angle_of_repose(r, h)
-    out = dict(angle_of_repose=fit.angle, angle_of_repose_residual=fit.residual, deposit_height=fit.peak)
+    out = dict(angle_of_repose=fit.angle, angle_of_repose_residual=fit.residual, deposit_height=fit.peak,
+               repose_fit_slope=fit.slope, repose_fit_intercept=fit.intercept,
+               repose_fit_r0=float(fit.r.min()) if len(fit.r) else float("nan"),
+               repose_fit_r1=float(fit.r.max()) if len(fit.r) else float("nan"),
+               critical_volume_fraction=level * 2.0, pile_axis_x=float(centre[0]),
+               pile_axis_z=float(centre[1]) if len(centre) > 1 else 0.0)
     st = ds.attrs.get("settled_time")
     if st is not None and len(ds.time) > 1:
         k = int(np.argmin(np.abs(ds.time.values - float(st))))

@@ -33,6 +33,7 @@ class Checkpoint:
     mass_added: float = 0.0  # by the vacuum treatment so far [kg per unit length/area in 1D/2D]
     ke_peak: float = 0.0  # peak kinetic energy so far (time.stop_kinetic_energy)
     settled_time: float = float("nan")  # when the kinetic energy fell below its threshold (nan: not yet)
+    below_since: float = float("inf")  # since when it has been below (time.settle_window)
 
 
 def path_for(directory, name) -> Path:
@@ -56,6 +57,7 @@ def save(directory, name, ck: Checkpoint) -> Path:
         mass_added=np.float64(ck.mass_added),
         ke_peak=np.float64(ck.ke_peak),
         settled_time=np.float64(ck.settled_time),
+        below_since=np.float64(ck.below_since),
     )
     with replacing(path) as tmp:
         tmp.write_bytes(buf.getvalue())
@@ -78,6 +80,7 @@ def load(directory, name) -> Checkpoint:
             mass_added=float(z["mass_added"]) if "mass_added" in z else 0.0,
             ke_peak=float(z["ke_peak"]) if "ke_peak" in z else 0.0,
             settled_time=float(z["settled_time"]) if "settled_time" in z else float("nan"),
+            below_since=float(z["below_since"]) if "below_since" in z else float("inf"),
         )
 
 

@@ -125,6 +125,10 @@ class TimeConfig(_Strict):
     hold: Annotated[float, Field(ge=0)] = Field(
         0.0, description="after settling (time.stop_kinetic_energy), continue this long and write a last snapshot [s]"
     )
+    settle_window: Annotated[float, Field(ge=0)] = Field(
+        0.0, description="the kinetic energy must stay below time.stop_kinetic_energy of its peak this long [s] "
+        "(an oscillation passes through zero kinetic energy twice a period)"
+    )
 
 
 class NumericsConfig(_Strict):
@@ -424,7 +428,7 @@ class BodyInitial(_Strict):
     profile: Literal["hydrostatic", "uniform"] = "hydrostatic"
     volume_fraction: Fraction | None = Field(None, description="profile 'uniform': the packing [-]")
     vacuum: Annotated[float, Field(gt=0, lt=0.01)] = Field(
-        1e-6, description="volume fraction outside the body [-] (match numerics.vacuum_fraction)"
+        1e-8, description="volume fraction outside the body [-] (match numerics.vacuum_fraction)"
     )
 
 
@@ -505,6 +509,9 @@ class CaseConfig(_Strict):
                 raise ValueError("initial.volume_fraction: missing (profile = 'uniform' needs it)")
             if self.material.energy != "barotropic":
                 raise ValueError("initial.type = 'body': needs material.energy = 'barotropic'")
+            if init.vacuum < self.numerics.vacuum_fraction:
+                raise ValueError(f"initial.vacuum = {init.vacuum}: must be >= numerics.vacuum_fraction = "
+                                 f"{self.numerics.vacuum_fraction} (else the vacuum treatment adds mass at once)")
         elif isinstance(init, SimpleWaveInitial):
             if gas or self.material.energy != "barotropic" or d != 1:
                 raise ValueError("initial.type = 'simple_wave': needs a 1D barotropic hertz material")
@@ -557,6 +564,8 @@ class CaseConfig(_Strict):
             raise ValueError(f"relaxation.model = '{r.model}': relaxes the distortion, needs material.model = 'granular'")
         if r.yield_strain is not None and r.model != "yield":
             raise ValueError("relaxation.yield_strain: only used with relaxation.model = 'yield'")
+        if self.time.settle_window > 0 and not self.time.stop_kinetic_energy:
+            raise ValueError("time.settle_window: needs time.stop_kinetic_energy > 0")
         if self.time.hold > 0 and not self.time.stop_kinetic_energy:
             raise ValueError("time.hold: needs time.stop_kinetic_energy > 0 (it is the time held after settling)")
         axes_used = "xyz"[:d]

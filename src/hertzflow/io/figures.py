@@ -115,4 +115,8 @@ def case_figures(ds, directory) -> list[Path]:
         out.append(line_cut(ds, directory / f"{name}.png"))
     if "probe_time" in ds.dims and ds.sizes["probe_time"] > 1:
         out.append(probes(ds, directory / f"{name}_probes.png"))
+    if "angle_of_repose" in ds.attrs and "y" in ds.dims:
+        from .deposit_figures import deposit_figures
+
+        out += deposit_figures(ds, directory)
     return out

@@ -31,7 +31,8 @@ def _check(eq, q):
 
 
 @functools.partial(jax.jit, static_argnames=("scheme", "capacity"))
-def advance(scheme, eq, faces, q, t, t_stop, max_steps, dx, dt_min, probes=None, capacity=0, settle=None, ke_peak=0.0):
+def advance(scheme, eq, faces, q, t, t_stop, max_steps, dx, dt_min, probes=None, capacity=0, settle=None, ke_peak=0.0,
+            window=0.0, below_since=float("inf")):
     """Advance from ``t`` towards ``t_stop``; returns a dict with ``q``, ``t``, ``steps``,
     ``status``, ``mass_added`` (by the vacuum treatment, per unit cell volume) and ``ke_peak``.
 
@@ -40,9 +41,11 @@ def advance(scheme, eq, faces, q, t, t_stop, max_steps, dx, dt_min, probes=None,
     q[:, probes]`` after step ``k`` (buffers of ``capacity`` rows, ``max_steps <=
     capacity``).  Recording reads a few cells and does not change the steps.
 
-    With ``settle`` (a ratio), the loop also stops, with status ``SETTLED``, after
-    the first step at which the kinetic energy is below ``settle`` times its peak
-    (``ke_peak``: the peak so far, carried between calls).
+    With ``settle`` (a ratio), the loop also stops, with status ``SETTLED``, once
+    the kinetic energy has stayed below ``settle`` times its peak for ``window``
+    seconds (``ke_peak``: the peak so far, ``below_since``: when it last went below;
+    both carried between calls).  The window keeps an oscillation, whose kinetic
+    energy passes through zero twice a period, from passing for rest.
     """
     t = jnp.asarray(t, jnp.float64)
     t_stop = jnp.asarray(t_stop, jnp.float64)
@@ -71,9 +74,12 @@ def advance(scheme, eq, faces, q, t, t_stop, max_steps, dx, dt_min, probes=None,
         if watch:
             ke = kinetic_energy(eq, q_new).astype(jnp.float64)
             peak = jnp.maximum(c["ke_peak"], ke)
-            settled = (peak > 0) & (ke < settle * peak)
+            below = (peak > 0) & (ke < settle * peak)
+            since = jnp.where(below, jnp.minimum(c["below_since"], t_new), jnp.inf)
+            settled = below & (t_new - since >= window)
             status = jnp.where((status == RUNNING) | (status == DONE), jnp.where(settled, SETTLED, status), status)
             out["ke_peak"] = peak
+            out["below_since"] = since
         out["status"] = status.astype(jnp.int32)
         if record:
             cells = q_new.reshape(q_new.shape[0], -1)[:, probes]
@@ -85,6 +91,7 @@ def advance(scheme, eq, faces, q, t, t_stop, max_steps, dx, dt_min, probes=None,
         q=q, t=t, steps=jnp.asarray(0, jnp.int32),
         status=jnp.where(t >= t_stop, DONE, RUNNING).astype(jnp.int32),
         mass_added=jnp.zeros((), jnp.float64), ke_peak=jnp.asarray(ke_peak, jnp.float64),
+        below_since=jnp.asarray(below_since, jnp.float64),
     )
     if record:
         init["times"] = jnp.zeros((capacity,), jnp.float64)

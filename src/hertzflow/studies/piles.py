@@ -35,7 +35,11 @@ import numpy as np
 import xarray as xr
 from pydantic import Field
 
-from ..io.config import CaseError, _Strict, apply_overrides, parse_override, read_case, validate
+from typing import Literal
+
+import pydantic
+
+from ..io.config import CaseError, _one_line, _Strict, apply_overrides, parse_override, read_case, validate
 from ..io.figures import save_figure
 from . import register_study, write_study_outputs
 
@@ -49,17 +53,19 @@ class PilesConfig(_Strict):
     variant: list[Variant] = Field(min_length=1, description="the variants to run")
 
 
+class _StudyKeys(_Strict):
+    study: Literal["piles"]
+    piles: PilesConfig
+
+
 def load(case_path, overrides=None):
-    data = read_case(case_path, overrides)
-    data = dict(data)
-    data.pop("study", None)
-    raw = data.pop("piles", None)
-    if raw is None:
-        raise CaseError("piles: missing section (a list of [[piles.variant]] with name and set)")
+    """Validate a ``piles`` study: (base case config, [(variant name, config)])."""
+    data = dict(read_case(case_path, overrides))
+    keys = {k: data.pop(k) for k in ("study", "piles") if k in data}
     try:
-        pc = PilesConfig.model_validate(raw)
-    except Exception as err:  # pydantic: one line
-        raise CaseError(f"piles: {str(err).splitlines()[-2].strip() if len(str(err).splitlines()) > 1 else err}") from None
+        pc = _StudyKeys.model_validate(keys).piles
+    except pydantic.ValidationError as err:
+        raise CaseError(_one_line(err, keys)) from None
     base = validate(data)
     if base.initial.type != "body" or base.dim < 2:
         raise CaseError("study = 'piles': needs a 2D or 3D case with initial.type = 'body'")

@@ -1,0 +1,146 @@
+"""Deposits: free surface and angle of repose, the settling criterion, the relaxation of the
+distortion, the vacuum's mass, and the issue's pile criteria (measured: not met, docs/piles.md)."""
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import hertzflow
+from hertzflow.analysis import repose
+from hertzflow.equations.hyperelastic import Hyperelastic
+from hertzflow.materials.granular import GranularMaterial, determinant, shear_strain_squared
+
+MAT = GranularMaterial.from_grains(2700.0, 0.05, 5.0e7, 0.25, 0.6, threshold_drop=0.04, shear_scale=0.1)
+
+
+@pytest.mark.parametrize("angle", [22.0, 35.0, 44.0])
+def test_angle_of_repose_of_a_wedge(angle):
+    """A wedge drawn on a grid (cell-averaged volume fraction) gives back its angle."""
+    x = (np.arange(120) + 0.5) * 0.01
+    y = (np.arange(60) + 0.5) * 0.01
+    top = np.clip(0.5 - x * np.tan(np.radians(angle)), 0.0, None)
+    # fraction of each cell below the surface (1D vertical average is enough here)
+    frac = np.clip((top[:, None] - (y[None, :] - 0.005)) / 0.01, 0.0, 1.0)
+    alpha = 0.6 * frac
+    h = repose.surface_height(alpha, y - 0.005 + 0.005, 0.3)
+    fit = repose.angle_of_repose(x, h)
+    assert fit.angle == pytest.approx(angle, abs=0.5)
+    assert fit.residual < 0.01
+
+
+def _shear_case(relax):
+    over = ["grid.lower=[-0.2,0.0]", "grid.upper=[0.2,0.1]", "grid.cells=[16,4]", 'boundary.x_lower="periodic"',
+            'boundary.x_upper="periodic"', "initial.left.velocity=[0.0,1.0]", "initial.right.velocity=[0.0,-1.0]",
+            "time.end=0.03", "time.outputs=3", "time.stop_kinetic_energy=1e-6", "time.settle_window=0.002",
+            "time.hold=0.005"]
+    if relax:
+        over += ['relaxation.model="maxwell"', "relaxation.time=1e-5"]
+    return hertzflow.run("examples/shear_band_2d.toml", over)
+
+
+def test_settling_criterion_with_maxwell_relaxation():
+    """Counter-sliding layers: with Maxwell relaxation (a viscous fluid at low frequency) the
+    shear flow decays, the run settles long before time.end and holds; elastic, only the
+    scheme's dissipation (16 cells: strong) damps the shear waves, twice as slowly."""
+    ds = _shear_case(True)
+    ke = (0.5 * ds.density * (ds.velocity_x ** 2 + ds.velocity_y ** 2)).sum(["x", "y"]).values
+    assert ds.attrs["settled"] == 1
+    assert ds.attrs["settled_time"] < 0.01
+    assert ds.time.values[-1] == pytest.approx(ds.attrs["settled_time"] + 0.005)
+    assert ke[-1] < 1e-6 * ds.attrs["kinetic_energy_peak"] / (0.025 * 0.025)
+    elastic = _shear_case(False)
+    # measured: 3.9 ms with relaxation, 8.8 ms without
+    assert elastic.attrs.get("settled_time", np.inf) > 1.5 * ds.attrs["settled_time"]
+
+
+def _random_distortion(d, n, rng, scale=0.2):
+    A = np.eye(d)[None] + scale * rng.standard_normal((n, d, d))
+    A[np.linalg.det(A) <= 0] = np.eye(d)
+    return A
+
+
+@pytest.mark.parametrize("d", [2, 3])
+@pytest.mark.parametrize("model", ["maxwell", "yield"])
+def test_relaxation_keeps_volume_and_dissipates(d, model):
+    rng = np.random.default_rng(3)
+    A = _random_distortion(d, 64, rng)
+    eq = Hyperelastic(material=MAT, gravity=(0.0,) * d, dim=d, relaxation=model, relaxation_time=0.0 if model == "yield" else 1e-3,
+                      yield_strain=0.05)
+    rho = np.full(64, 2700.0 * 0.62)
+    q = jnp.asarray(np.concatenate([rho[None], np.zeros((d, 64)), A.reshape(64, d * d).T]))
+    out = eq.relax(q, 5e-4)
+    Ab, Aa = eq.distortion(q), eq.distortion(out)
+    np.testing.assert_allclose(np.asarray(determinant(Aa)), np.asarray(determinant(Ab)), rtol=1e-12)
+    g_b, g_a = np.asarray(shear_strain_squared(Ab)), np.asarray(shear_strain_squared(Aa))
+    v = 1.0 / rho
+    e_b, e_a = np.asarray(MAT.energy(v, Ab)), np.asarray(MAT.energy(v, Aa))
+    assert np.all(g_a <= g_b + 1e-14)
+    assert np.all(e_a <= e_b + 1e-9 * np.abs(e_b))
+    if model == "yield":
+        over = np.sqrt(g_b) > 0.05
+        assert over.any()
+        # back to the yield strain (to first order in the strain), below it untouched
+        assert np.all(np.abs(np.sqrt(g_a[over]) - 0.05) < 0.05 * 0.25)
+        np.testing.assert_array_equal(np.asarray(out)[:, ~over], np.asarray(q)[:, ~over])
+
+
+def test_relaxation_leaves_rigid_rotations():
+    th = np.linspace(0.1, 2.0, 8)
+    A = np.stack([np.stack([np.cos(th), -np.sin(th)]), np.stack([np.sin(th), np.cos(th)])]) * 1.01
+    q = jnp.asarray(np.concatenate([np.full((1, 8), 1674.0), np.zeros((2, 8)), A.reshape(4, 8)]))
+    eq = Hyperelastic(material=MAT, gravity=(0.0, 0.0), dim=2, relaxation="maxwell", relaxation_time=0.0)
+    np.testing.assert_allclose(np.asarray(eq.relax(q, 1e-3)), np.asarray(q), atol=1e-14)
+
+
+@pytest.fixture(scope="module")
+def heap():
+    """A 20 degree heap on a rough floor, yield relaxation (the best-behaved variant of docs/piles.md)."""
+    import tomllib
+
+    from pathlib import Path
+
+    case = tomllib.loads(Path("examples/pile_stability_2d.toml").read_text())
+    case.pop("study"), case.pop("piles")
+    return hertzflow.run(case, ['relaxation.model="yield"', "grid.cells=[24,8]", "time.end=0.5", "time.outputs=5",
+                                "time.stop_kinetic_energy=0", "time.hold=0", "time.settle_window=0"])
+
+
+def test_heap_run_reports_its_deposit(heap):
+    assert heap.attrs["status"] == "completed"
+    assert np.isfinite(heap.attrs["angle_of_repose"])
+    assert abs(heap.attrs["vacuum_mass_added_relative"]) < 1e-6
+
+
+@pytest.mark.xfail(strict=True, reason="measured: no variant of the model stands a 20 degree heap (docs/piles.md)")
+def test_heap_below_the_friction_angle_stands(heap):
+    """The issue's criterion: a pile below the angle of repose stands (its surface moves < 1 cell)."""
+    r0, h0 = repose.deposit(heap, 1, [0.0], 0.3, time=0)
+    r1, h1 = repose.deposit(heap, 1, [0.0], 0.3, time=-1)
+    assert np.max(np.abs(h1 - h0)) < 0.05  # one cell of this grid
+
+
+def test_piles_study_runs_every_variant(tmp_path):
+    from hertzflow.studies import piles
+
+    ds = piles.run("examples/repose_study_2d.toml", ["grid.cells=[16,6]", "time.end=0.04", "time.outputs=2"],
+                   output=tmp_path)
+    assert list(ds.variant.values) == [f"Dalpha {a}, gamma_0 {g}" for a in (0.02, 0.04, 0.06) for g in (0.1, 0.05)]
+    # a run that stops non-physically is recorded with its reason, not raised (on this coarse
+    # grid the steeper dilatancy laws, gamma_0 = 0.05, do stop)
+    assert all(s in ("completed", "settled") or s.startswith("stopped: ") for s in ds.status.values)
+    assert "completed" in list(ds.status.values)
+    assert np.all(np.isfinite(ds.angle_start.values)) and np.all(ds.height_end.values > 0)
+    assert (tmp_path / "repose_study_2d.nc").exists() and (tmp_path / "repose_study_2d.png").exists()
+
+
+def test_piles_study_rejects_bad_variants(tmp_path):
+    from hertzflow.io.config import CaseError
+    from hertzflow.studies import piles
+
+    text = Path("examples/repose_study_2d.toml").read_text().replace(
+        "material.threshold_drop = 0.02", "material.threshold_drop = 0.7")
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    with pytest.raises(CaseError, match="piles.variant 'Dalpha 0.02, gamma_0 0.1': material.threshold_drop = 0.7"):
+        piles.load(p)
