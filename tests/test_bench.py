@@ -17,3 +17,13 @@ def test_bench_writes_json_lines(tmp_path, capsys):
         assert r["cell_updates_per_second"] > 0 and r["compile_seconds"] > 0
         assert r["jax_backend"] == "cpu" and r["cpu"] and r["version"]
     assert "Mcups" in capsys.readouterr().out
+
+
+def test_bench_granular_cases(tmp_path):
+    """The hyperelastic steps are benchmarked too (2D and 3D)."""
+    out = tmp_path / "g.jsonl"
+    code = cli.main(["bench", "--cases", "granular-2d", "granular-3d", "--sizes", "8", "--steps", "2",
+                     "--precision", "float64", "--no-peer", "--out", str(out)])
+    assert code == 0
+    rows = [json.loads(line) for line in out.read_text().splitlines()]
+    assert [r["shape"] for r in rows] == [[8, 8], [8, 8, 8]]

@@ -144,3 +144,20 @@ def test_piles_study_rejects_bad_variants(tmp_path):
     p.write_text(text)
     with pytest.raises(CaseError, match="piles.variant 'Dalpha 0.02, gamma_0 0.1': material.threshold_drop = 0.7"):
         piles.load(p)
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_polar_rotation_of_strong_shears(d):
+    """The rotation of the polar decomposition is orthogonal and A = R U with U symmetric, up to shears of 30."""
+    from hertzflow.equations.hyperelastic import _polar_rotation
+
+    rng = np.random.default_rng(1)
+    A = _random_distortion(d, 200, rng, scale=1.0)
+    A[:50] += 30.0 * rng.standard_normal((50, d, d)) * (np.arange(d)[None, :, None] < np.arange(d)[None, None, :])
+    A[np.linalg.det(A) <= 0] = np.eye(d)
+    A /= np.abs(np.linalg.det(A))[:, None, None] ** (1.0 / d)
+    R = np.asarray(_polar_rotation([[jnp.asarray(A[:, i, j]) for j in range(d)] for i in range(d)])).transpose(2, 0, 1)
+    np.testing.assert_allclose(np.einsum("nki,nkj->nij", R, R), np.broadcast_to(np.eye(d), R.shape), atol=1e-10)
+    U = np.einsum("nki,nkj->nij", R, A)
+    np.testing.assert_allclose(U, U.transpose(0, 2, 1), atol=1e-8 * np.abs(U).max())
+    assert np.all(np.linalg.eigvalsh(0.5 * (U + U.transpose(0, 2, 1))) > 0)

@@ -32,9 +32,17 @@ CASES = {
                                           "initial.right.volume_fraction=0.605"]),
     "hertz-3d": ("riemann_1d", lambda n: ["grid.lower=[-20.0, 0.0, 0.0]", "grid.upper=[10.0, 10.0, 10.0]",
                                           f"grid.cells=[{n}, {n}, {n}]", "initial.right.volume_fraction=0.605"]),
+    # the hyperelastic granular model (density, momentum, distortion: 7 variables in 2D, 13 in 3D)
+    "granular-2d": ("shear_band_2d", lambda n: ["grid.lower=[-10.0, -10.0]", "grid.upper=[10.0, 10.0]",
+                                                f"grid.cells=[{n}, {n}]", 'boundary.y_lower="transmissive"',
+                                                'boundary.y_upper="transmissive"']),
+    "granular-3d": ("shear_band_2d", lambda n: ["grid.lower=[-10.0, -10.0, -10.0]", "grid.upper=[10.0, 10.0, 10.0]",
+                                                f"grid.cells=[{n}, {n}, {n}]", 'boundary.y_lower="transmissive"',
+                                                'boundary.y_upper="transmissive"', "initial.left.velocity=[0.0, 96.958, 0.0]",
+                                                "initial.right.velocity=[0.0, -96.958, 0.0]"]),
 }
 DEFAULT_SIZES = {"hertz-1d": [10_000, 100_000, 1_000_000], "hertz-full-1d": [1_000_000], "euler-2d": [128, 512],
-                 "hertz-2d": [512], "hertz-3d": [64]}
+                 "hertz-2d": [512], "hertz-3d": [64], "granular-2d": [128, 256], "granular-3d": [32]}
 
 
 def machine():
@@ -104,6 +112,34 @@ def bench_numba(sim, steps, repeats=3):
     return sim.grid.size * steps / best, compile_s
 
 
+def bench_pyclaw(sim, steps, cups_hertzflow):
+    """PyClaw on the same 2D Euler problem, grid and steps (``bench.pyclaw_peer``); rows for the JSON file."""
+    import jax.numpy as jnp
+
+    from ..numerics.step import stable_dt
+    from . import pyclaw_peer
+
+    if not pyclaw_peer.available():
+        print("  (PyClaw peer skipped: pip install clawpack, which needs a Fortran compiler)")
+        return []
+    dx = tuple(jnp.asarray(v, sim.dtype) for v in sim.grid.dx)
+    dt = float(stable_dt(sim.scheme, sim.eq, sim.initial_state(), dx)[0])
+    n = sim.grid.cells[0]
+    rows = []
+    import warnings
+
+    for split, label in ((False, "PyClaw unsplit"), (True, "PyClaw split")):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            cups, setup = pyclaw_peer.run(n, steps, dt, split=split)
+        rows.append(dict(code="pyclaw-" + ("split" if split else "unsplit"), case="euler-2d", cells=sim.grid.size,
+                         shape=list(sim.grid.cells), precision="float64", devices=1, cell_updates_per_second=cups,
+                         compile_seconds=setup))
+        print(f"{label + ' (Fortran)':22s} {'euler-2d':14s} {sim.grid.size:11d} {'float64':>9s} {1:7d} "
+              f"{cups / 1e6:8.1f} {setup:9.2f}   hertzflow/PyClaw = {cups_hertzflow / cups:.2f}")
+    return rows
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="hertzflow bench", description=__doc__.splitlines()[0])
     ap.add_argument("--cases", nargs="+", default=list(DEFAULT_SIZES), choices=list(CASES))
@@ -135,6 +171,8 @@ def main(argv=None):
                                  compile_seconds=comp))
                 print(f"{'hertzflow (JAX)':22s} {case:14s} {sim.grid.size:11d} {prec:>9s} {args.devices:7d} "
                       f"{cups / 1e6:8.1f} {comp:9.2f}")
+                if case == "euler-2d" and prec == "float64" and not args.no_peer:
+                    rows += bench_pyclaw(sim, args.steps, cups)
                 if case == "hertz-1d" and prec == "float64" and not args.no_peer:
                     try:
                         cups_nb, comp_nb = bench_numba(sim, args.steps)

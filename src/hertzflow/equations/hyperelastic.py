@@ -443,6 +443,7 @@ class Hyperelastic:
         if d > 1:
             names += ["shear_strain", "contact_threshold"]
             names += [f"stress_{'xyz'[i]}{'xyz'[j]}" for i in range(d) for j in range(i, d)]
+            names += list(self._a_names)
             names += ["non_hyperbolic"]
         return tuple(names)
 
@@ -474,6 +475,9 @@ class Hyperelastic:
             for i in range(d):
                 for j in range(i, d):
                     out[f"stress_{'xyz'[i]}{'xyz'[j]}"] = sig[i][j]
+            for i in range(d):
+                for j in range(d):
+                    out[f"distortion_{'xyz'[i]}{'xyz'[j]}"] = A[i][j]
             out["non_hyperbolic"] = self.non_hyperbolic(q, C=C).astype(rho.dtype)
         return out
 
@@ -482,8 +486,11 @@ class Hyperelastic:
 def _polar_rotation(A):
     """Rotation ``R`` of the polar decomposition ``A = R U`` (``det A > 0``), nested lists of fields.
 
-    2D in closed form; 3D by Higham's iteration ``X <- (X + X^-T)/2`` (quadratic
-    convergence; ``A`` is unimodular here, so unscaled iterations suffice).
+    2D in closed form; 3D by Higham's scaled Newton iteration
+    ``X <- (g X + X^-T / g)/2``, ``g = sqrt(|X^-1|_F / |X|_F)`` (Higham 1986),
+    which converges to round-off in about ten steps even for strongly sheared
+    ``A`` (unscaled, eight steps leave a shear of 10 unconverged: measured, the
+    relaxation then blows the distortion up at a no-slip floor).
     """
     d = len(A)
     if d == 2:
@@ -492,12 +499,15 @@ def _polar_rotation(A):
         n = jnp.where(n > 0, n, 1.0)
         return [[p / n, -q / n], [q / n, p / n]]
     X = [list(r) for r in A]
-    for _ in range(8):
+    for _ in range(12):
         det = determinant(X)
         cof = [[X[(i + 1) % 3][(j + 1) % 3] * X[(i + 2) % 3][(j + 2) % 3]
                 - X[(i + 1) % 3][(j + 2) % 3] * X[(i + 2) % 3][(j + 1) % 3] for j in range(3)] for i in range(3)]
-        # X^-T = cofactor(X) / det
-        X = [[0.5 * (X[i][j] + cof[i][j] / det) for j in range(3)] for i in range(3)]
+        inv_t = [[cof[i][j] / det for j in range(3)] for i in range(3)]  # X^-T
+        nx = sum(X[i][j] * X[i][j] for i in range(3) for j in range(3))
+        ni = sum(inv_t[i][j] * inv_t[i][j] for i in range(3) for j in range(3))
+        g = (ni / nx) ** 0.25
+        X = [[0.5 * (g * X[i][j] + inv_t[i][j] / g) for j in range(3)] for i in range(3)]
     return X
 
 

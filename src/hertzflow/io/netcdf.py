@@ -33,6 +33,7 @@ FIELDS = {
     "shear_strain": ("1", "equivalent simple shear gamma_s = sqrt(tr g - d) of the distortion", None),
     "contact_threshold": ("1", "shear-dependent contact threshold alpha_c(gamma_s)", None),
     "distortion_volume_error": ("1", "rho_0 det(A)/rho - 1: volume of the distortion against the mass equation", None),
+    **{f"distortion_{i}{j}": ("1", f"distortion A = F^-1, {i}{j} component", None) for i in "xyz" for j in "xyz"},
     "stress_xx": ("Pa", "Cauchy stress, xx component", None),
     "stress_xy": ("Pa", "Cauchy stress, xy component", None),
     "stress_xz": ("Pa", "Cauchy stress, xz component", None),
