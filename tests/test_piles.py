@@ -161,3 +161,36 @@ def test_polar_rotation_of_strong_shears(d):
     U = np.einsum("nki,nkj->nij", R, A)
     np.testing.assert_allclose(U, U.transpose(0, 2, 1), atol=1e-8 * np.abs(U).max())
     assert np.all(np.linalg.eigvalsh(0.5 * (U + U.transpose(0, 2, 1))) > 0)
+
+
+@pytest.mark.parametrize("over, message", [
+    (["time.hold=1.0"], "time.hold: needs time.stop_kinetic_energy > 0"),
+    (["time.settle_window=0.1"], "time.settle_window: needs time.stop_kinetic_energy > 0"),
+    (["physics.gravity=[0.0, 0.0]"], "physics.gravity = [0.0, 0.0]: initial.type = 'body' needs gravity along exactly one axis"),
+    (["initial.height=0.6"], "initial.height = 0.6: must be within the grid along 'y'"),
+    (['initial.shape="box"', "initial.center=[0.0, 1.0]"], "initial.center = [0.0, 1.0]: needs 1 component(s)"),
+    (['initial.shape="heap"', 'initial.center=[0.0]'], "initial.angle: missing"),
+    (['initial.profile="uniform"'], "initial.volume_fraction: missing"),
+    (["initial.vacuum=1e-9"], "initial.vacuum = 1e-09: must be >= numerics.vacuum_fraction = 1e-08"),
+    (['relaxation.model="yield"', "relaxation.yield_strain=-1"], "relaxation.yield_strain = -1"),
+    (["relaxation.yield_strain=0.1"], "relaxation.yield_strain: only used with relaxation.model = 'yield'"),
+    (['material.model="hertz"', 'relaxation.model="maxwell"'], "relaxation.model = 'maxwell': relaxes the distortion"),
+    (["numerics.vacuum_fraction=0.5"], "numerics.vacuum_fraction = 0.5"),
+    (['numerics.distortion="nonsense"'], "numerics.distortion = 'nonsense'"),
+])
+def test_deposit_keys_are_validated(over, message):
+    from hertzflow.io.config import CaseError, load_case
+
+    base = ['initial.type="body"', 'initial.shape="layer"', "initial.height=0.3", "physics.gravity=[0.0, -9.81]",
+            "numerics.vacuum_fraction=1e-8", "grid.lower=[0.0, 0.0]", "grid.upper=[1.0, 0.5]"]
+    import tomllib
+
+    case = tomllib.loads(Path("examples/shear_band_2d.toml").read_text())
+    case["initial"] = {"type": "body", "shape": "layer", "height": 0.3}
+    if 'material.model="hertz"' in over:
+        for k in ("threshold_drop", "shear_scale"):
+            case["material"].pop(k)
+    with pytest.raises(CaseError) as err:
+        load_case(case, base + over)
+    assert message in str(err.value)
+    assert "\n" not in str(err.value)
