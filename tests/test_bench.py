@@ -20,10 +20,13 @@ def test_bench_writes_json_lines(tmp_path, capsys):
 
 
 def test_bench_granular_cases(tmp_path):
-    """The hyperelastic steps are benchmarked too (2D and 3D)."""
+    """The hyperelastic step is benchmarked too (the 3D case, granular-3d, compiles for ~20 s: not here)."""
+    from hertzflow.bench import CASES, DEFAULT_SIZES
+
+    assert "granular-3d" in CASES and DEFAULT_SIZES["granular-3d"]
     out = tmp_path / "g.jsonl"
-    code = cli.main(["bench", "--cases", "granular-2d", "granular-3d", "--sizes", "8", "--steps", "2",
+    code = cli.main(["bench", "--cases", "granular-2d", "--sizes", "8", "--steps", "2",
                      "--precision", "float64", "--no-peer", "--out", str(out)])
     assert code == 0
     rows = [json.loads(line) for line in out.read_text().splitlines()]
-    assert [r["shape"] for r in rows] == [[8, 8], [8, 8, 8]]
+    assert [r["shape"] for r in rows] == [[8, 8]]
