@@ -29,6 +29,7 @@ nav:
   - Theory: theory.md
   - Hyperelastic (2D/3D): hyperelastic.md
   - Piles and the angle of repose: piles.md
+  - Railway ballast: ballast.md
   - Verification:
       - verification.md
       - Tables (docs/make_figures.py): figures/tables.md
@@ -39,6 +40,7 @@ nav:
   - Examples:
       - examples/index.md
       - ballast_track_2d: examples/ballast_track_2d.md
+      - ballast_track_3d: examples/ballast_track_3d.md
       - column_collapse_2d: examples/column_collapse_2d.md
       - column_collapse_3d: examples/column_collapse_3d.md
       - pile_stability_2d: examples/pile_stability_2d.md

@@ -1,7 +1,8 @@
 """Every shipped simulation example runs on a coarse grid and matches its stored error norms.
 
 Regenerate the reference after an intended change of the numbers with
-``python tests/test_examples.py --update`` (and say why in the commit).
+``python tests/test_examples.py --update`` (and say why in the commit); ``--update NAME ...``
+regenerates only those examples.
 """
 import json
 import sys
@@ -13,12 +14,27 @@ import pytest
 HERE = Path(__file__).resolve().parent
 REFERENCE = HERE / "regression" / "examples.json"
 EXAMPLES = HERE.parent / "examples"
-COARSE = {"riemann_1d": [500], "sod": [200], "simple_wave_1d": [100], "shear_band_2d": [100, 4]}
+COARSE = {"riemann_1d": [500], "sod": [200], "simple_wave_1d": [100], "shear_band_2d": [100, 4],
+          # a list: grid.cells; a dict: overrides.  The track cases: a short time (tests/test_ballast.py
+          # checks their physics); the 3D one a 2 m x 0.4 m x 0.6 m piece with two sleepers at 5 cm cells
+          "ballast_track_2d": {"grid.cells": [66, 8], "time.end": 0.03, "time.outputs": 3},
+          # (2 ms of the first pulse, no probes: compiling the 3D output fields for the probe samples would
+          # take another 25 s here)
+          "ballast_track_3d": {"grid.upper": [2.0, 0.4, 0.6], "grid.cells": [40, 8, 12], "time.end": 0.002,
+                               "time.outputs": 1, "boundary.y_upper.number": 2, "boundary.y_upper.extent": [0.1, 0.5],
+                               "boundary.y_upper.start": 0.0, "output.probes": []}}
 
+# deposits: a short, coarse collapse (tests/test_piles.py checks their physics and measurements)
+COARSE.update({
+    "column_collapse_2d": {"grid.cells": [24, 10], "time.end": 0.2, "time.outputs": 2},
+    "column_collapse_3d": {"grid.cells": [12, 5, 12], "time.end": 0.1, "time.outputs": 2},
+})
 
 def _run(name, tmp):
     from hertzflow.simulation import run
 
+    if isinstance(COARSE[name], dict):
+        return run(EXAMPLES / f"{name}.toml", COARSE[name], output=tmp)
     cells = ", ".join(map(str, COARSE[name]))
     return run(EXAMPLES / f"{name}.toml", [f"grid.cells=[{cells}]"], output=tmp)
 
@@ -57,9 +73,12 @@ def test_example_matches_stored_norms(name, tmp_path):
 if __name__ == "__main__" and "--update" in sys.argv:
     import tempfile
 
-    out = {}
-    for name in sorted(COARSE):
+    # --update NAME ...: only these entries (the others keep their stored numbers)
+    names = [a for a in sys.argv[1:] if a != "--update"] or sorted(COARSE)
+    out = json.loads(REFERENCE.read_text()) if REFERENCE.exists() else {}
+    for name in names:
         with tempfile.TemporaryDirectory() as d:
             out[name] = _norms(_run(name, d))
+    out = dict(sorted(out.items()))
     REFERENCE.write_text(json.dumps(out, indent=2) + "\n")
     print(REFERENCE.read_text())

@@ -123,7 +123,7 @@ def test_heap_below_the_friction_angle_stands(heap):
 def test_piles_study_runs_every_variant(tmp_path):
     from hertzflow.studies import piles
 
-    ds = piles.run("examples/repose_study_2d.toml", ["grid.cells=[16,6]", "time.end=0.04", "time.outputs=2"],
+    ds = piles.run("examples/repose_study_2d.toml", ["grid.cells=[48,8]", "time.end=0.04", "time.outputs=2"],
                    output=tmp_path)
     assert list(ds.variant.values) == [f"Dalpha {a}, gamma_0 {g}" for a in (0.02, 0.04, 0.06) for g in (0.1, 0.05)]
     # a run that stops non-physically is recorded with its reason, not raised (on this coarse

@@ -104,9 +104,12 @@ def _signal(face) -> Signal:
 
 
 def coverage(edges, lo, hi):
-    """Fraction of each cell ``[edges[k], edges[k+1]]`` inside ``[lo, hi]`` (0..1)."""
+    """Fraction of each cell ``[edges[k], edges[k+1]]`` inside ``[lo, hi]`` (0..1); fractions within
+    1e-9 of 0 or 1 are rounded to them (an interval ending on a cell edge: the round-off of the edges
+    would load the next cell with 1e-15 and, on one side only, break the symmetry of a case)."""
     e = np.asarray(edges, float)
-    return np.clip(np.minimum(e[1:], hi) - np.maximum(e[:-1], lo), 0.0, None) / (e[1:] - e[:-1])
+    f = np.clip(np.minimum(e[1:], hi) - np.maximum(e[:-1], lo), 0.0, None) / (e[1:] - e[:-1])
+    return np.where(f < 1e-9, 0.0, np.where(f > 1.0 - 1e-9, 1.0, f))
 
 
 def _face_shape(grid: Grid, axis: int):
@@ -142,16 +145,23 @@ def sleeper_weight_and_delay(grid: Grid, axis: int, face):
     return weight, delay
 
 
+def _vacuum(numerics):
+    """Ghost volume fraction of the unloaded cells of a pressure face: the vacuum treatment's."""
+    return float(numerics.vacuum_fraction) if numerics is not None else 0.0
+
+
 def build_face(face, grid: Grid | None = None, axis: int = 0, numerics: C.NumericsConfig | None = None):
     """The boundary object of one face config; ``grid`` and ``axis`` (the face normal) place
     regions and sleepers on the face cells; ``numerics``: the reconstruction a friction face accounts for."""
     if face.type == "velocity":
         return B.ImposedVelocity(velocity=_signal(face), weight=region_weight(grid, axis, face.region))
     if face.type == "pressure":
-        return B.ImposedPressure(pressure=_signal(face), weight=region_weight(grid, axis, face.region))
+        return B.ImposedPressure(pressure=_signal(face), weight=region_weight(grid, axis, face.region),
+                                 dx=float(grid.dx[axis]), vacuum=_vacuum(numerics))
     if face.type == "sleepers":
         weight, delay = sleeper_weight_and_delay(grid, axis, face)
-        return B.SleeperLoad(pressure=_signal(face), weight=weight, delay=delay)
+        return B.SleeperLoad(pressure=_signal(face), weight=weight, delay=delay, dx=float(grid.dx[axis]),
+                            vacuum=_vacuum(numerics))
     if face.type == "friction":
         n = numerics or C.NumericsConfig()
         return B.Friction(coefficient=float(face.coefficient), reconstruction=n.reconstruction, limiter=n.limiter)

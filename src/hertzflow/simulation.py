@@ -268,13 +268,16 @@ class Simulation:
         else:
             ds = _dataset(self, snapshots, attrs)
             ds.attrs.update(status=status_text, steps=stats["steps"], **self._accounting(stats))
-        from .analysis import repose
+        from .analysis import repose, track
 
-        deposit = repose.for_case(self, ds) if status_text == "completed" else {}
+        on_track = track.applies(cfg)  # a sleepers face: a loaded track, not a deposit (no angle of repose)
+        deposit = repose.for_case(self, ds) if status_text == "completed" and not on_track else {}
         if deposit:
             ds.attrs.update(deposit)
             if writer:
                 writer.set_attrs(**deposit)
+        if status_text == "completed" and on_track:
+            track.for_case(ds, path)  # arrival times, peaks, max_pressure (analysis.track)
         if exact:
             errs = {f"l1_error_{k}": v for k, v in exact_for_case.l1_errors(self, ds).items()}
             ds.attrs.update(errs)

@@ -54,11 +54,14 @@ def deposit_figure(ds, path):
         r = np.asarray([ds.attrs["repose_fit_r0"], ds.attrs["repose_fit_r1"]])
         ax0 = axes[0]
         x0 = float(ds.attrs.get("pile_axis_x", 0.0))
+        drawn = False
         for sign in (1, -1):
             xs = x0 + sign * r
             if xs.min() >= x.min() - 1e-9 and xs.max() <= x.max() + 1e-9:
                 ax0.plot(xs, s * r + c, "r-", lw=1.5, label=f"flank fit: {ang:.1f} deg")
-        ax0.legend(fontsize=7, loc="upper right")
+                drawn = True
+        if drawn:
+            ax0.legend(fontsize=7, loc="upper right")
     axes[len(panels) - 1].set_xlabel("x [m]")
     if three:
         from ..analysis.repose import surface_height

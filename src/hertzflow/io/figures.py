@@ -119,4 +119,8 @@ def case_figures(ds, directory) -> list[Path]:
         from .deposit_figures import deposit_figures
 
         out += deposit_figures(ds, directory)
+    if "max_pressure" in ds:  # a track loaded through sleepers (analysis.track)
+        from ..analysis.track import track_figures
+
+        out += track_figures(ds, directory)
     return out

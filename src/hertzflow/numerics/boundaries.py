@@ -15,7 +15,13 @@ Registered by the names used in case files (PyClaw style):
   so the face moves at ``u_b(t)``;
 * ``pressure``: imposed normal stress: ghost density with ``p(rho_b) =
   p_b(t)``, velocity from the outgoing Riemann invariant ``u -+ w(rho)``, exact
-  for a rarefaction (Toro 2009 sec. 6.3);
+  for a rarefaction (Toro 2009 sec. 6.3).  With a distortion (the granular
+  model) the ghost keeps the edge cell's ``A`` and its density makes its
+  *normal stress* ``p_b`` (:func:`_sheared_pressure_ghost`).  Under gravity the
+  invariant is taken at the edge density extrapolated to the face along its
+  hydrostatic equilibrium, and unloaded face cells get a vacuum ghost
+  (``numerics.vacuum_fraction``, like a free surface inside the grid): a layer
+  at rest under a traction-free face stays at rest (docs/ballast.md);
 * ``sleepers``: a pressure face loaded by a train through ``number`` sleepers
   (below).
 
@@ -275,10 +281,27 @@ class ImposedPressure:
     pressure: Signal = Signal()
     #: fraction of each face cell inside the loaded region (scalar 1: the whole face)
     weight: object = 1.0
+    #: cell size along the face normal [m] (set by ``assemble``; 0: no hydrostatic extrapolation)
+    dx: float = static(0.0)
+    #: volume fraction of the ghost of an unloaded face cell (``numerics.vacuum_fraction``, set by
+    #: ``assemble``); 0: the edge density capped at the contact threshold
+    vacuum: float = static(0.0)
 
     def load(self, t):
         """The imposed pressure per face cell (or a scalar)."""
         return self.weight * self.pressure(t)
+
+    def face_density(self, eq, rho, axis, side):
+        """The edge cells' density extrapolated to the face along their hydrostatic equilibrium
+        (``numerics.well_balanced``: ``h_face = h -+ g_a dx/2``) where gravity acts along the normal
+        and the grains are in contact; else ``rho``.  At rest under gravity the outgoing Riemann
+        invariant is that of the face state (``p = 0`` at a free surface), so the ghost is at rest."""
+        mat = eq.material
+        if not hasattr(mat, "enthalpy") or not eq.gravity_on or not self.dx:
+            return rho
+        h = mat.enthalpy(rho)
+        half = 0.5 * self.dx * eq.gravity[axis] * (1.0 if side == 1 else -1.0)
+        return jnp.where(h > 0.0, mat.density_from_enthalpy(jnp.maximum(h + half, 0.0)), rho)
 
     def ghosts(self, eq, w, axis, side, t, ng):
         g = _replicate(w, axis, side, ng)
@@ -295,9 +318,60 @@ class ImposedPressure:
             un_b = un_i + sign * (pb - p_i) / z
             g = g.at[eq.dim + 1].set(jnp.maximum(pb - pc, 0.0))
         else:
-            rho_b = eq.material.density_from_cold_pressure(jnp.broadcast_to(pb, rho_i.shape), rho_i)
-            un_b = un_i + sign * eq.material.riemann_invariant_increment(rho_i, rho_b)
+            pb = jnp.broadcast_to(pb, rho_i.shape)
+            rho_f = self.face_density(eq, rho_i, axis, side)
+            if hasattr(eq, "stress_from"):  # a distortion: the normal *stress* of the ghost is p_b
+                rho_b, un_b = _sheared_pressure_ghost(eq, g, axis, pb, rho_f, sign)
+            else:
+                rho_b = eq.material.density_from_cold_pressure(pb, rho_f)
+                un_b = un_i + sign * eq.material.riemann_invariant_increment(rho_f, rho_b)
+            if self.vacuum:  # unloaded: vacuum above, like a free surface inside the grid (at rest, balanced)
+                rho_b = jnp.where(pb > 0.0, rho_b, self.vacuum * eq.material.grain_density)
         return g.at[0].set(rho_b).at[1 + axis].set(un_b)
+
+
+#: overlap at which :func:`_sheared_pressure_ghost` samples the normal stress of a distortion
+_DELTA_REF = 1.0e-3
+
+
+def _sheared_pressure_ghost(eq, g, axis, pb, rho_f, sign):
+    """Ghost density and normal velocity of a pressure face for equations with a distortion ``A``
+    (hyperelastic, granular material).  The ghost keeps the edge cell's ``A``; its density is the one at
+    which the normal stress ``-sigma_nn(rho, A)`` equals ``p_b``.  For the granular energy
+    ``k delta^(5/2)`` with the shear-dependent threshold ``alpha_c(A)``, at fixed ``A``,
+
+        -sigma_nn = C(A) delta^(3/2) + s_0(A),   delta = 1 - rho_s alpha_c(A) / rho,
+
+    (``s_0``: the classical shear term's normal stress at ``delta = 0``, exact for ``shear_modulus = 0``;
+    with it the dependence of that term on ``rho`` is neglected), so ``C`` and ``s_0`` follow from two
+    stress evaluations and ``delta_b = ((p_b - s_0)/C)^(2/3)``.  Without shear ``C = (5/2) k rho_c`` and
+    this is the Hertz ghost.  The zero-shear ghost (``density_from_cold_pressure``) would make the
+    ghost's normal stress that of ``p_b`` *plus* the dilatancy of ``A``: measured on the ballast case,
+    3.4 MPa against a 99 kPa load 4.5 ms into the pulse, growing until the run failed.  The normal velocity follows
+    the outgoing Riemann invariant of the Hertz law with ``k' = C/((5/2) rho_s alpha_c(A))``."""
+    from ..materials.granular import shear_strain_squared
+
+    mat = eq.material
+    A = eq.distortion(g)
+    ac = mat.threshold(shear_strain_squared(A)) if hasattr(mat, "threshold") else mat.critical_volume_fraction
+    rc = mat.grain_density * ac
+
+    def snn(rho):
+        return -eq.stress_from(rho, A)[0][axis][axis]
+
+    s0 = snn(rc * (1.0 - 1e-12))  # out of contact: only the classical shear term
+    C = (snn(rc / (1.0 - _DELTA_REF)) - s0) / _DELTA_REF ** 1.5
+    ok = (pb > s0) & (C > 0.0)
+    d = jnp.where(ok, (jnp.maximum(pb - s0, 0.0) / jnp.where(ok, C, 1.0)) ** (2.0 / 3.0), 0.0)
+    d = jnp.minimum(d, 0.5)
+    rho_b = jnp.where(ok & (pb > 0.0), rc / (1.0 - d), jnp.minimum(rho_f, rc))
+    k_eff = jnp.maximum(C, 0.0) / (2.5 * rc)
+
+    def invariant(rho):
+        dd = jnp.maximum(1.0 - rc / rho, 0.0)
+        return 0.4 * jnp.sqrt(15.0 * k_eff) * jnp.sqrt(dd) * dd ** 0.75
+
+    return rho_b, g[1 + axis] + sign * (invariant(rho_b) - invariant(rho_f))
 
 
 @register_boundary("sleepers")
