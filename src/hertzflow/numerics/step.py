@@ -58,8 +58,7 @@ def flux_divergence(scheme, eq, faces, q, t, dt, dx):
     half-step cell state (second order in time), or ``q`` for Godunov.
     """
     w = pad(eq, faces, eq.to_primitive(q), t, GHOSTS)
-    kinds = tuple((getattr(lo, "kind", None), getattr(hi, "kind", None)) for lo, hi in faces)
-    return _divergence(scheme, eq, w, dt, dx, q=q, kinds=kinds)
+    return _divergence(scheme, eq, w, dt, dx, q=q, kinds=face_kinds(faces))
 
 
 def flux_divergence_padded(scheme, eq, qp, dt, dx):
