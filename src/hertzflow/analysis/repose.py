@@ -83,8 +83,6 @@ def for_case(sim, ds) -> dict:
     cfg = sim.cfg
     if cfg.initial.type != "body" or sim.grid.dim < 2:
         return {}
-    from ..assemble import body_surface  # noqa: F401  (same axis convention)
-
     up = next(a for a, v in enumerate(cfg.physics.gravity) if v != 0.0)
     centre = list(cfg.initial.center) or [0.0] * (sim.grid.dim - 1)
     level = 0.5 * float(sim.eq.material.critical_volume_fraction)

@@ -64,10 +64,9 @@ def deposit_figure(ds, path):
             ax0.legend(fontsize=7, loc="upper right")
     axes[len(panels) - 1].set_xlabel("x [m]")
     if three:
-        from ..analysis.repose import surface_height
+        from ..analysis.repose import deposit
 
-        a = ds["volume_fraction"].isel(time=-1).transpose("x", "z", "y").values
-        h = surface_height(a, ds.y.values - float(ds.y.values[0]) + 0.5 * float(ds.y.values[1] - ds.y.values[0]), 0.5 * alpha_c)
+        _, h = deposit(ds, 1, [0.0, 0.0], 0.5 * alpha_c)  # (x, z) map of the surface height
         im = axes[-1].pcolormesh(x, ds.z.values, h.T, shading="auto", cmap="terrain")
         fig.colorbar(im, ax=axes[-1], label="surface height [m]")
         axes[-1].set_aspect("equal")

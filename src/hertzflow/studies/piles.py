@@ -39,7 +39,7 @@ from typing import Literal
 
 import pydantic
 
-from ..io.config import CaseError, _one_line, _Strict, apply_overrides, parse_override, read_case, validate
+from ..io.config import CaseError, _one_line, _Strict, apply_overrides, read_case, validate
 from ..io.figures import save_figure
 from . import register_study, write_study_outputs
 
@@ -75,7 +75,7 @@ def load(case_path, overrides=None):
     cases = []
     for v in pc.variant:
         try:
-            cfg = validate(apply_overrides(data, [parse_override(s) for s in v.set] and v.set))
+            cfg = validate(apply_overrides(data, v.set))
         except CaseError as err:
             raise CaseError(f"piles.variant '{v.name}': {err}") from None
         cases.append((v.name, cfg))
