@@ -241,3 +241,37 @@ def test_3d_conservation_periodic():
         mom = (ds.density * ds[f"velocity_{a}"]).sum(dims).values
         scale = float((ds.density * np.abs(ds[f"velocity_{a}"])).sum(dims)[0])
         np.testing.assert_allclose(mom, mom[0], atol=1e-12 * scale)
+
+
+@pytest.mark.parametrize("base, over", [
+    ("sod", ["grid.lower=[0.0, 0.0]", "grid.upper=[1.0, 1.0]", "grid.cells=[37, 4]"]),
+    ("ballast_track_2d", ["grid.cells=[36, 8]"]),  # granular at rest, gravity along y, sleeper faces
+    ("shear_band_2d", ["grid.cells=[40, 6]"]),  # granular in motion
+    ("riemann_1d", ["grid.lower=[-20.0, 0.0, 0.0]", "grid.upper=[10.0, 10.0, 10.0]", "grid.cells=[35, 4, 4]",
+                    "initial.right.volume_fraction=0.605"]),
+])
+def test_strips_give_the_one_pass_result(base, over):
+    """``numerics.strip_cells``: the step computed strip by strip along x (two whole strips of
+    16 rows and a remainder) gives the one-pass state to round-off."""
+    from hertzflow.cases import EXAMPLES
+    from hertzflow.numerics.loop import advance
+    from hertzflow.numerics.step import strip_rows
+
+    out, speed = [], 0.0
+    for cells in (0, 1):
+        sim = Simulation.from_case(EXAMPLES / f"{base}.toml", over + [f"numerics.strip_cells={cells}"])
+        q0 = sim.initial_state()
+        assert strip_rows(sim.scheme, sim.eq, q0.shape[1:]) == (16 if cells else 0)
+        dx = tuple(jnp.asarray(v, sim.dtype) for v in sim.grid.dx)
+        speed = max(float(jnp.max(sim.eq.max_speed(q0, a))) for a in range(sim.eq.dim))
+        res = advance(sim.scheme, sim.eq, sim.faces, q0, 0.0, 1e3, 12, dx, 0.0)
+        assert int(res["steps"]) == 12
+        out.append(np.asarray(res["q"]))
+    scale = np.max(np.abs(out[0]), axis=tuple(range(1, out[0].ndim)))
+    dim = out[0].ndim - 1
+    scale[1:1 + dim] = scale[0] * speed  # momentum: rho c (a component, or a layer at rest, is round-off)
+    if sim.eq.nvar > 2 + dim:  # the distortion A (an off-diagonal entry may be round-off): scale |A|
+        scale[1 + dim:] = np.max(scale[1 + dim:])
+    err = np.max(np.abs(out[1] - out[0]), axis=tuple(range(1, out[0].ndim))) / scale
+    assert np.all(err < 1e-13), err
+    assert not np.array_equal(out[0], np.asarray(q0))  # the state moved

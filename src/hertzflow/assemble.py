@@ -5,6 +5,7 @@ The path of a run (docs/architecture.md): case file -> ``io.config`` ->
 """
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -81,11 +82,15 @@ def well_balanced_axes(cfg: C.CaseConfig) -> tuple:
     return axes
 
 
-def build_scheme(cfg: C.CaseConfig) -> Scheme:
+def build_scheme(cfg: C.CaseConfig, devices: int = 1) -> Scheme:
+    """The numerics of ``cfg``; ``devices``: how many the grid is split over (strips only on one
+    CPU device: on a GPU they would serialise the work that its threads share)."""
     n = cfg.numerics
+    strips = devices == 1 and jax.default_backend() == "cpu" and not any(cfg.physics.gravity[:1]) and not n.positivity
     return Scheme(
         reconstruction=n.reconstruction, limiter=n.limiter, flux=n.flux, cfl=float(cfg.time.cfl), positivity=n.positivity,
         well_balanced=well_balanced_axes(cfg), vacuum_fraction=float(n.vacuum_fraction),
+        strip_cells=int(n.strip_cells) if strips else 0,
     )
 
 

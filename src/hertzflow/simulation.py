@@ -55,11 +55,12 @@ class Simulation:
         cfg, resolved = load_case(case, overrides)
         from . import parallel
 
-        parallel.plan(cfg, assemble.build_grid(cfg))  # device errors before any compute
+        devices, _ = parallel.plan(cfg, assemble.build_grid(cfg))  # device errors before any compute
         dtype = jnp.float32 if cfg.numerics.precision == "float32" else jnp.float64
         eq = cast_floats(assemble.build_equations(cfg), dtype)
         faces = cast_floats(assemble.build_faces(cfg), dtype)
-        return cls(cfg, resolved, assemble.build_grid(cfg), eq, faces, assemble.build_scheme(cfg), dtype)
+        scheme = assemble.build_scheme(cfg, devices)
+        return cls(cfg, resolved, assemble.build_grid(cfg), eq, faces, scheme, dtype)
 
     # -- state <-> output fields ----------------------------------------------
     def initial_state(self):

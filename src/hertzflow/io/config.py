@@ -158,6 +158,12 @@ class NumericsConfig(_Strict):
         description="vacuum treatment: after every step, cells below this volume fraction are reset to rest at it "
         "(isotropic distortion); the mass this adds is reported (0: off)",
     )
+    strip_cells: Annotated[int, Field(ge=0, le=100_000_000)] = Field(
+        32768,
+        description="2D/3D on one CPU device: compute each step in strips of about this many cells (at least "
+        "16 rows) along x, so that its intermediates stay in cache (same results; 2D Euler at 512^2: 1.5x "
+        "faster); not with gravity along x or numerics.positivity; 0: one pass",
+    )
 
 
 class ParallelConfig(_Strict):

@@ -37,6 +37,9 @@ class Scheme:
     well_balanced: tuple = ()
     #: vacuum treatment: cells below this volume fraction are reset to rest at it (0: off)
     vacuum_fraction: float = 0.0
+    #: flux divergence computed in strips of about this many cells along the first axis,
+    #: so that the step's intermediates stay in cache (``numerics.strip_cells``; 0: off)
+    strip_cells: int = 0
 
 
 def _sl(x, axis, start, stop):
@@ -58,7 +61,62 @@ def flux_divergence(scheme, eq, faces, q, t, dt, dx):
     half-step cell state (second order in time), or ``q`` for Godunov.
     """
     w = pad(eq, faces, eq.to_primitive(q), t, GHOSTS)
-    return _divergence(scheme, eq, w, dt, dx, q=q, kinds=face_kinds(faces))
+    kinds = face_kinds(faces)
+    rows = strip_rows(scheme, eq, q.shape[1:])
+    if rows:
+        return _strips(scheme, eq, w, q, dt, dx, kinds, rows)
+    return _divergence(scheme, eq, w, dt, dx, q=q, kinds=kinds)
+
+
+def strip_rows(scheme, eq, shape):
+    """Rows (along the first axis) per strip of ``_strips``, or 0 for one pass over the grid.
+
+    Strips need the first axis free of anything non-local along it: no gravity along it (no
+    hydrostatic reconstruction or mirrored wall gravity there) and no positivity limiting
+    (its fallback spreads over the whole grid); ``assemble.build_scheme`` sets
+    ``strip_cells = 0`` otherwise.  Measured on 512^2, 2D Euler: one pass 7.2 M
+    cell-updates/s, strips of 32k cells 13.0 (docs/performance.md).
+    """
+    if scheme.strip_cells <= 0 or len(shape) < 2 or scheme.positivity:
+        return 0
+    per_row = 1
+    for n in shape[1:]:
+        per_row *= n
+    rows = max(MIN_STRIP_ROWS, scheme.strip_cells // per_row)
+    return rows if shape[0] >= 2 * rows else 0
+
+
+#: a strip recomputes the slopes of 2 rows beyond its edges: at least 16 rows keeps that below 1/8
+MIN_STRIP_ROWS = 16
+
+
+def _strips(scheme, eq, w, q, dt, dx, kinds, rows):
+    """``_divergence`` strip by strip along the first axis (a ``fori_loop`` over whole strips,
+    then the remainder), from the padded primitive state ``w``: the same numbers as one pass."""
+    ng = GHOSTS
+    kinds = ((None, None),) + tuple(kinds[1:])  # strip edges are interior faces; axis 0 has no gravity
+    n0 = q.shape[1]
+    count, rest = divmod(n0, rows)
+    gravity = eq.gravity_on
+
+    def strip(start, size):
+        ws = jax.lax.dynamic_slice_in_dim(w, start, size + 2 * ng, axis=1)
+        qs = jax.lax.dynamic_slice_in_dim(q, start, size, axis=1)
+        return _divergence(scheme, eq, ws, dt, dx, q=qs, kinds=kinds)
+
+    def body(i, acc):
+        rhs, qh = strip(i * rows, rows)
+        put = lambda a, x: jax.lax.dynamic_update_slice_in_dim(a, x, i * rows, axis=1)  # noqa: E731
+        return (put(acc[0], rhs), put(acc[1], qh) if gravity else None)
+
+    acc = (jnp.zeros_like(q), jnp.zeros_like(q) if gravity else None)
+    rhs, qh = jax.lax.fori_loop(0, count, body, acc)
+    if rest:
+        r, h = strip(count * rows, rest)
+        rhs = jax.lax.dynamic_update_slice_in_dim(rhs, r, count * rows, axis=1)
+        if gravity:
+            qh = jax.lax.dynamic_update_slice_in_dim(qh, h, count * rows, axis=1)
+    return rhs, qh
 
 
 def flux_divergence_padded(scheme, eq, qp, dt, dx):
