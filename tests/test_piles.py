@@ -10,6 +10,7 @@ import hertzflow
 from hertzflow.analysis import repose
 from hertzflow.equations.hyperelastic import Hyperelastic
 from hertzflow.materials.granular import GranularMaterial, determinant, shear_strain_squared
+from hertzflow.simulation import Simulation
 
 MAT = GranularMaterial.from_grains(2700.0, 0.05, 5.0e7, 0.25, 0.6, threshold_drop=0.04, shear_scale=0.1)
 
@@ -194,3 +195,78 @@ def test_deposit_keys_are_validated(over, message):
         load_case(case, base + over)
     assert message in str(err.value)
     assert "\n" not in str(err.value)
+
+
+# -- dynamic relaxation, direct shear, the infinite slope ------------------------------------------------
+
+def test_preparation_damps_the_momentum_exactly_and_only_before_until():
+    """``[preparation]``: the momentum of a uniform block decays by ``exp(-t/tau)`` up to ``until``, then stays."""
+    ds = hertzflow.run("examples/shear_band_2d.toml", [
+        "grid.cells=[8, 4]", "time.end=0.04", "time.outputs=4", 'boundary.x_lower="periodic"',
+        'boundary.x_upper="periodic"', "initial.left.velocity=[1.0, 2.0]", "initial.right.velocity=[1.0, 2.0]",
+        "preparation.damping_time=0.01", "preparation.until=0.02"])
+    u = ds["velocity_x"].mean(("x", "y")).values
+    np.testing.assert_allclose(u, [1.0, np.exp(-1.0), np.exp(-2.0), np.exp(-2.0), np.exp(-2.0)], rtol=1e-12)
+    np.testing.assert_allclose(ds["velocity_y"].mean(("x", "y")).values[-1], 2.0 * np.exp(-2.0), rtol=1e-9)
+
+
+def test_preparation_keys_are_validated():
+    from hertzflow.io.config import CaseError
+
+    with pytest.raises(CaseError, match="preparation: damping_time = 0.01 and until = 0.0 must be set together"):
+        Simulation.from_case("examples/shear_band_2d.toml", ["preparation.damping_time=0.01"])
+    with pytest.raises(CaseError, match="preparation.until = -1"):
+        Simulation.from_case("examples/shear_band_2d.toml", ["preparation.until=-1"])
+
+
+def _pile_material():
+    import tomllib
+
+    case = tomllib.loads(Path("examples/pile_stability_2d.toml").read_text())
+    case.pop("study"), case.pop("piles")
+    return case, Simulation.from_case(case).eq.material
+
+
+def test_direct_shear_holds_the_normal_stress_and_peaks_above_the_fixed_volume_ratio():
+    """Simple shear at a fixed normal stress: sigma_yy is held, the layer dilates, the ratio is the
+    same at 0.5 and 5 kPa (set by the shear law, not the compaction), equals the fixed-volume
+    ratio at small shear, and peaks higher (0.69, 34.6 degrees, against 0.59 at fixed volume)."""
+    from hertzflow.analysis import hyperbolicity as H
+
+    _, mat = _pile_material()
+    shears = np.array([0.005, 0.02, 0.05, 0.07, 0.1])
+    lo, hi = H.direct_shear(mat, 500.0, shears), H.direct_shear(mat, 5.0e3, shears)
+    np.testing.assert_allclose(hi["normal_stress"], 5.0e3, rtol=1e-9)
+    assert np.all(np.diff(hi["dilation"]) > 0) and hi["dilation"][0] > 0
+    np.testing.assert_allclose(lo["ratio"], hi["ratio"], rtol=0.02)
+    fixed, _, _ = H.stress_ratio(mat, float(hi["alpha"][0]), shears[:1])
+    np.testing.assert_allclose(hi["ratio"][0], fixed[0], rtol=0.01)
+    peak, at = H.direct_shear_peak(mat)
+    assert 0.68 < peak < 0.70 and 0.065 < at < 0.075
+    assert peak > H.stress_ratio_peak(mat)[0] + 0.08
+
+
+def inclined_layer(theta, end=0.3):
+    """A 0.3 m layer on a rough floor, periodic along the slope, gravity tilted by ``theta``."""
+    import dataclasses
+
+    import jax.numpy as jnp
+
+    case, _ = _pile_material()
+    case.update(grid=dict(lower=[0.0, 0.0], upper=[0.1, 0.4], cells=[4, 16]),
+                time=dict(end=end, outputs=3), initial=dict(type="body", shape="layer", height=0.3))
+    case["boundary"].update(x_lower="periodic", x_upper="periodic")
+    sim = Simulation.from_case(case)
+    g = 9.81 * np.array([np.sin(np.radians(theta)), -np.cos(np.radians(theta))])
+    object.__setattr__(sim, "eq", dataclasses.replace(sim.eq, gravity=tuple(jnp.asarray(v, sim.dtype) for v in g)))
+    return sim.run()
+
+
+@pytest.mark.xfail(strict=True, reason="measured: a 10 degree slope slides at 0.08 m/s after 0.3 s; the distortion "
+                   "drifts from the density and the layer loses its lateral stress (docs/piles.md)")
+def test_infinite_slope_below_the_direct_shear_friction_angle_holds():
+    """At 10 degrees, far below the direct-shear friction angle (34.6), an infinite slope must hold."""
+    ds = inclined_layer(10.0)
+    last = ds.isel(time=-1)
+    grains = last["volume_fraction"].values > 0.3
+    assert float(np.abs(last["velocity_x"].values[grains]).max()) < 1e-3

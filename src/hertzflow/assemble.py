@@ -91,6 +91,7 @@ def build_scheme(cfg: C.CaseConfig, devices: int = 1) -> Scheme:
         reconstruction=n.reconstruction, limiter=n.limiter, flux=n.flux, cfl=float(cfg.time.cfl), positivity=n.positivity,
         well_balanced=well_balanced_axes(cfg), vacuum_fraction=float(n.vacuum_fraction),
         strip_cells=int(n.strip_cells) if strips else 0,
+        damping_time=float(cfg.preparation.damping_time), damping_until=float(cfg.preparation.until),
     )
 
 

@@ -14,6 +14,9 @@ frame, ``x' = R x``, the rotated state is ``(rho, R u, A R^T)`` and
   (``numpy.linalg.eigvals``) and where their imaginary parts are non-zero.
 * :func:`stress_ratio`: ``|tau|/p`` along the same simple shears (``tau =
   sigma_xy``, ``p = -tr(sigma)/d``).
+* :func:`direct_shear`: ``tau/sigma_n`` along simple shears at a fixed normal
+  stress ``sigma_n`` (the layer dilates or contracts normal to the shear plane, as
+  in a shear box or an infinite slope): the friction the material offers a slope.
 * :func:`non_hyperbolic`: the per-cell flag used by runs (field
   ``non_hyperbolic``), from the acoustic matrix ``M(n)`` in the sampled directions;
   :func:`non_hyperbolic_fraction`: the fraction of cells in that region.
@@ -165,6 +168,71 @@ def stress_ratio_peak(material, alpha=None, dim=2, samples=4001):
     ratio, _, _ = stress_ratio(material, alpha, shears, dim)
     k = int(np.argmax(ratio))
     return float(ratio[k]), float(shears[k])
+
+
+def _sheared_states(eq, s, shears, stretch):
+    """States of ``F = [[1, gamma], [0, lambda]]`` (extra axes unstretched) on the isotropic ``A = s I``."""
+    d = eq.dim
+    m = eq.material
+    g = np.broadcast_to(np.asarray(shears, float), np.shape(stretch))
+    lam = np.asarray(stretch, float)
+    rho = float(m.grain_density) * float(m.critical_volume_fraction) * s ** d / lam
+    rows = [rho] + [np.zeros_like(lam)] * d
+    for i in range(d):
+        for j in range(d):
+            a = s if i == j else 0.0
+            if (i, j) == (0, 1):
+                a = -s * g / lam
+            elif (i, j) == (1, 1):
+                a = s / lam
+            rows.append(np.broadcast_to(a, lam.shape).astype(float))
+    return np.stack(rows)
+
+
+def _bisect(f, lo, hi, shape, iters=80):
+    """Vectorised bisection of ``f(x) = 0`` with ``f(lo) < 0 < f(hi)``, element-wise."""
+    lo, hi = np.full(shape, lo), np.full(shape, hi)
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        neg = f(mid) < 0
+        lo, hi = np.where(neg, mid, lo), np.where(neg, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+def direct_shear(material, normal_stress, shears, dim=2):
+    """Simple shear at a fixed normal stress: ``dict(ratio, dilation, lateral, alpha)`` per shear.
+
+    The packing starts isotropic at the pressure ``normal_stress`` (``A = s I``); each
+    simple shear ``gamma`` (x displaced along y) is applied with the stretch ``lambda``
+    normal to the shear plane that keeps ``sigma_yy = -normal_stress``.  ``ratio`` is
+    ``tau/sigma_n``, the Coulomb friction such a layer offers (an infinite slope at
+    ``theta`` can stand only where ``max ratio >= tan theta``); ``dilation = lambda - 1``;
+    ``lateral = sigma_xx/sigma_yy``; ``alpha`` the volume fraction.
+    """
+    eq = Hyperelastic(material=material, gravity=(0.0,) * dim, dim=dim)
+    g = np.atleast_1d(np.asarray(shears, float))
+    sn = float(normal_stress)
+
+    def stresses(s, lam, gam):
+        sig, _ = _stress(eq, jnp.asarray(_sheared_states(eq, s, gam, lam)))
+        return [[np.asarray(c) for c in row] for row in sig]
+
+    s0 = float(_bisect(lambda s: -stresses(s, np.ones(1), np.zeros(1))[1][1] - sn, 1.0, 1.5, (1,))[0])
+    lam = _bisect(lambda lam: sn + stresses(s0, lam, g)[1][1], 0.5, 2.0, g.shape)  # sigma_yy rises with lambda
+    sig = stresses(s0, lam, g)
+    rho = float(material.grain_density) * float(material.critical_volume_fraction) * s0 ** dim / lam
+    return dict(ratio=np.abs(sig[0][1]) / sn, dilation=lam - 1.0, lateral=sig[0][0] / sig[1][1],
+                alpha=rho / float(material.grain_density), normal_stress=-sig[1][1])
+
+
+def direct_shear_peak(material, normal_stress=5.0e3, dim=2, samples=801):
+    """``(peak tau/sigma_n, shear at the peak)`` of :func:`direct_shear`: ``atan`` of the first is the
+    steepest infinite slope the material can hold."""
+    g0 = float(getattr(material, "shear_scale", 0.1))
+    shears = np.linspace(1e-3 * g0, 3.0 * g0, samples)
+    r = direct_shear(material, normal_stress, shears, dim)["ratio"]
+    k = int(np.argmax(r))
+    return float(r[k]), float(shears[k])
 
 
 @jax.jit

@@ -197,6 +197,17 @@ class RelaxationConfig(_Strict):
     loose_time: Annotated[float, Field(ge=0)] = Field(0.0, description="relaxation time of loose grains [s] (0: at once)")
 
 
+class PreparationConfig(_Strict):
+    """Dynamic relaxation (Otter 1966): a momentum drag during a preparation phase, so that a body
+    released out of equilibrium (a heap built stress-free) settles into a static state of the model
+    before the physical run; off by default, and no drag acts after ``until``."""
+
+    damping_time: Annotated[float, Field(ge=0)] = Field(
+        0.0, description="momentum decay time during the preparation [s] (integrated exactly; 0: off)"
+    )
+    until: Annotated[float, Field(ge=0)] = Field(0.0, description="end of the preparation phase [s]")
+
+
 class PhysicsConfig(_Strict):
     gravity: list[float] = Field(default_factory=list, description="gravity vector [m/s2] (one per axis)")
 
@@ -470,6 +481,7 @@ class CaseConfig(_Strict):
     numerics: NumericsConfig = NumericsConfig()
     physics: PhysicsConfig = PhysicsConfig()
     relaxation: RelaxationConfig = RelaxationConfig()
+    preparation: PreparationConfig = PreparationConfig()
     parallel: ParallelConfig = ParallelConfig()
     boundary: BoundaryConfig = BoundaryConfig()
     initial: InitialConfig
@@ -565,6 +577,10 @@ class CaseConfig(_Strict):
                                  "reconstruction = 'muscl-hancock'")
         if self.numerics.vacuum_fraction > 0 and gas:
             raise ValueError("numerics.vacuum_fraction: only for granular materials (hertz or granular)")
+        pr = self.preparation
+        if (pr.damping_time > 0) != (pr.until > 0):
+            raise ValueError(f"preparation: damping_time = {pr.damping_time} and until = {pr.until} must be set "
+                             "together (both > 0) or not at all")
         r = self.relaxation
         if (r.model != "none" or r.loose_grains) and not isinstance(self.material, GranularMaterialConfig):
             raise ValueError(f"relaxation.model = '{r.model}': relaxes the distortion, needs material.model = 'granular'")

@@ -40,6 +40,9 @@ class Scheme:
     #: flux divergence computed in strips of about this many cells along the first axis,
     #: so that the step's intermediates stay in cache (``numerics.strip_cells``; 0: off)
     strip_cells: int = 0
+    #: dynamic relaxation: momentum decay time while ``t < damping_until`` (``[preparation]``; 0: off)
+    damping_time: float = 0.0
+    damping_until: float = 0.0
 
 
 def _sl(x, axis, start, stop):
@@ -284,6 +287,9 @@ def step(scheme, eq, faces, q, t, dt, dx):
         q_new = q_new + dt * gravity_source(scheme, eq, q_half, face_kinds(faces), dx)
     if hasattr(eq, "relax"):
         q_new = eq.relax(q_new, dt)
+    if scheme.damping_time > 0.0:  # exact decay of the momentum, during the preparation only
+        keep = jnp.where(t < scheme.damping_until, jnp.exp(-dt / scheme.damping_time), 1.0).astype(q.dtype)
+        q_new = q_new.at[1:1 + eq.dim].multiply(keep)
     if scheme.vacuum_fraction > 0.0:
         return vacuum(scheme, eq, q_new)
     return q_new, jnp.zeros((), q.dtype)
