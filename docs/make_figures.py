@@ -46,6 +46,7 @@ def main():
     (FIG / "tables.md").write_text("\n".join(tables))
     print((FIG / "tables.md").read_text())
     layer_at_rest(FIG / "layer_at_rest.png")
+    slope(FIG / "slope_10deg.png")
     deposits()
 
 
@@ -74,6 +75,36 @@ def layer_at_rest(path):
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
+
+
+SLOPE_RUNS = {  # name: overrides of the pile material's case (docs/piles.md, the infinite slope)
+    "MUSCL-Hancock, Rusanov (default)": [],
+    "MUSCL-Hancock, HLL": ['numerics.flux="hll"'],
+    "Godunov (first order)": ['numerics.reconstruction="godunov"'],
+    "yield relaxation": ['relaxation.model="yield"'],
+}
+
+
+def slope(path, theta=10.0, row=3):
+    """The 10 degree infinite slope with the pile material: the energy's friction against what the
+    schemes do with it; prints the numbers quoted in docs/piles.md."""
+    import tomllib
+
+    from hertzflow.analysis import slope as S
+    from hertzflow.analysis.hyperbolicity import direct_shear_peak
+    from hertzflow.simulation import Simulation
+
+    case = tomllib.loads((ROOT / "examples" / "pile_stability_2d.toml").read_text())
+    mat = Simulation.from_case({k: v for k, v in case.items() if k not in ("study", "piles")}).eq.material
+    runs = {name: S.inclined_layer(case, theta, over) for name, over in SLOPE_RUNS.items()}
+    S.figure(mat, runs, theta, row, path)
+    print("direct-shear peak (ratio, shear):", direct_shear_peak(mat))
+    for name, ds in runs.items():
+        h = S.history(ds, row)
+        print(f"{name}: t=0.3 s speed {h['speed'][-1]:.3f} m/s, A_yy/A_xx {h['anisotropy'][-1]:.4f}, "
+              f"tau/sigma_yy {h['ratio'][-1]:.3f} (max {np.nanmax(h['ratio']):.3f}), "
+              f"sigma_xx/sigma_yy {h['lateral'][-1]:.3f}, shear {h['shear'][-1]:.4f}, "
+              f"volume error {h['volume_error'][-1]:+.4f}")
 
 
 def deposits():

@@ -246,27 +246,28 @@ def test_direct_shear_holds_the_normal_stress_and_peaks_above_the_fixed_volume_r
     assert peak > H.stress_ratio_peak(mat)[0] + 0.08
 
 
-def inclined_layer(theta, end=0.3):
-    """A 0.3 m layer on a rough floor, periodic along the slope, gravity tilted by ``theta``."""
-    import dataclasses
-
-    import jax.numpy as jnp
-
-    case, _ = _pile_material()
-    case.update(grid=dict(lower=[0.0, 0.0], upper=[0.1, 0.4], cells=[4, 16]),
-                time=dict(end=end, outputs=3), initial=dict(type="body", shape="layer", height=0.3))
-    case["boundary"].update(x_lower="periodic", x_upper="periodic")
-    sim = Simulation.from_case(case)
-    g = 9.81 * np.array([np.sin(np.radians(theta)), -np.cos(np.radians(theta))])
-    object.__setattr__(sim, "eq", dataclasses.replace(sim.eq, gravity=tuple(jnp.asarray(v, sim.dtype) for v in g)))
-    return sim.run()
-
-
 @pytest.mark.xfail(strict=True, reason="measured: a 10 degree slope slides at 0.08 m/s after 0.3 s; the distortion "
                    "drifts from the density and the layer loses its lateral stress (docs/piles.md)")
 def test_infinite_slope_below_the_direct_shear_friction_angle_holds():
     """At 10 degrees, far below the direct-shear friction angle (34.6), an infinite slope must hold."""
-    ds = inclined_layer(10.0)
+    from hertzflow.analysis.slope import inclined_layer
+
+    case, _ = _pile_material()
+    ds = inclined_layer(case, 10.0, outputs=3)
     last = ds.isel(time=-1)
     grains = last["volume_fraction"].values > 0.3
     assert float(np.abs(last["velocity_x"].values[grains]).max()) < 1e-3
+
+
+def test_level_layer_of_the_slope_helper_stays_at_rest():
+    """``analysis.slope.inclined_layer`` at 0 degrees is the well-balanced layer: at rest, and its
+    distortion stays isotropic.  Its scale drifts from the density (Rusanov's dissipation diffuses
+    ``A = s(y) I`` along the depth: measured 1.8e-4 in 0.05 s), which the energy does not see."""
+    from hertzflow.analysis.slope import history, inclined_layer
+
+    case, _ = _pile_material()
+    ds = inclined_layer(case, 0.0, end=0.1, outputs=2)
+    h = history(ds, 5)
+    assert np.max(h["speed"]) < 1e-9
+    np.testing.assert_allclose(h["anisotropy"], 1.0, atol=1e-12)
+    assert 0.0 < np.max(np.abs(h["volume_error"])) < 1e-3

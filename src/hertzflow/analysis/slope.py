@@ -1,0 +1,84 @@
+"""The infinite slope: a granular layer on a rough floor, periodic along the slope, under gravity
+tilted by ``theta`` (docs/piles.md).
+
+It separates what a heap needs from the material (the friction of the energy in direct shear,
+:func:`hertzflow.analysis.hyperbolicity.direct_shear`: a layer can hold the slope only where
+``max tau/sigma_n >= tan theta``) from what the scheme does with it: the layer is uniform along
+the slope, so the exact solution keeps ``A_xx`` and ``A_yx`` fixed and ``A_yy`` tied to the
+density (``rho = rho_0 det A``), and its shear stress must come to ``rho g sin(theta)`` times the
+depth.  :func:`inclined_layer` runs it; :func:`history` reads the state at one depth.
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+
+import numpy as np
+
+
+def inclined_layer(case: dict, theta: float, overrides=(), end=0.3, outputs=15, cells=16, height=0.3, depth=0.4):
+    """Run ``case`` (a granular case dict: its material, numerics, relaxation and floor) as a layer of
+    ``height`` on a slope of ``theta`` degrees; returns the result dataset."""
+    import jax.numpy as jnp
+
+    from ..simulation import Simulation
+
+    case = copy.deepcopy(case)
+    for key in ("study", "piles"):
+        case.pop(key, None)
+    case.update(grid=dict(lower=[0.0, 0.0], upper=[depth / 4, depth], cells=[4, cells]),
+                time=dict(end=end, outputs=outputs), initial=dict(type="body", shape="layer", height=height),
+                physics=dict(gravity=[0.0, -9.81]))
+    case.setdefault("boundary", {}).update(x_lower="periodic", x_upper="periodic")
+    case.setdefault("output", {})["exact"] = False
+    sim = Simulation.from_case(case, list(overrides))  # built with gravity along -y (the body's hydrostatics)
+    g = 9.81 * np.array([np.sin(np.radians(theta)), -np.cos(np.radians(theta))])
+    object.__setattr__(sim, "eq", dataclasses.replace(sim.eq, gravity=tuple(jnp.asarray(v, sim.dtype) for v in g)))
+    return sim.run()
+
+
+def history(ds, row: int) -> dict:
+    """Per snapshot at cell row ``row`` (from the floor): ``anisotropy`` ``A_yy/A_xx`` (1 in the exact
+    solution up to the density change), ``volume_error`` ``rho_0 det A / rho - 1`` relative to the
+    start, ``ratio`` ``|sigma_xy/sigma_yy|``, ``lateral`` ``sigma_xx/sigma_yy``, ``speed`` ``|u_x|``."""
+    s = ds.isel(x=0, y=row)
+    axx, axy, ayx, ayy = (s[f"distortion_{c}"].values for c in ("xx", "xy", "yx", "yy"))
+    det = axx * ayy - axy * ayx
+    vol = det / s["density"].values
+    syy = np.where(s["stress_yy"].values != 0.0, s["stress_yy"].values, np.nan)
+    return dict(time=ds.time.values, anisotropy=ayy / axx, volume_error=vol / vol[0] - 1.0,
+                ratio=np.abs(s["stress_xy"].values / syy), lateral=s["stress_xx"].values / syy,
+                speed=np.abs(s["velocity_x"].values), shear=s["shear_strain"].values)
+
+
+def figure(material, runs: dict, theta: float, row: int, path):
+    """Left: ``tau/sigma_n`` in direct shear and ``tau/p`` at fixed volume (the energy).  Right: the
+    stress ratio and the distortion's anisotropy at one depth of the slope, per run (the scheme)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .hyperbolicity import direct_shear, stress_ratio
+
+    g0 = float(material.shear_scale)
+    gam = np.linspace(1e-3, 3.0 * g0, 301)
+    ds_ = direct_shear(material, 5.0e3, gam)
+    fixed, _, _ = stress_ratio(material, float(ds_["alpha"][0]), gam)
+    fig, ax = plt.subplots(1, 3, figsize=(14, 4.2))
+    ax[0].plot(gam, ds_["ratio"], label=r"direct shear, $\tau/\sigma_n$ at $\sigma_n$ = 5 kPa")
+    ax[0].plot(gam, fixed, "--", label=r"fixed volume, $\tau/p$")
+    ax[0].axhline(np.tan(np.radians(theta)), color="k", lw=0.8, ls=":", label=f"tan {theta:g} deg")
+    ax[0].set(xlabel=r"shear strain $\gamma$", ylabel="stress ratio", title="the energy")
+    ax[0].legend(fontsize=8)
+    for name, ds in runs.items():
+        h = history(ds, row)
+        ax[1].plot(h["time"], h["ratio"], label=name)
+        ax[2].plot(h["time"], h["anisotropy"], label=name)
+    ax[1].axhline(np.tan(np.radians(theta)), color="k", lw=0.8, ls=":")
+    ax[1].set(xlabel="t [s]", ylabel=r"$|\sigma_{xy}/\sigma_{yy}|$", title=f"slope {theta:g} deg, row {row}: stress ratio")
+    ax[2].set(xlabel="t [s]", ylabel=r"$A_{yy}/A_{xx}$ (exact: 1)", title="distortion anisotropy (numerical)")
+    ax[1].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
