@@ -78,10 +78,11 @@ def layer_at_rest(path):
 
 
 SLOPE_RUNS = {  # name: overrides of the pile material's case (docs/piles.md, the infinite slope)
-    "MUSCL-Hancock, Rusanov (default)": [],
-    "MUSCL-Hancock, HLL": ['numerics.flux="hll"'],
+    "default (MUSCL-Hancock, Rusanov)": [],
+    "HLL": ['numerics.flux="hll"'],
     "Godunov (first order)": ['numerics.reconstruction="godunov"'],
     "yield relaxation": ['relaxation.model="yield"'],
+    "loose-grain relaxation": ["relaxation.loose_grains=true"],
 }
 
 
@@ -96,12 +97,17 @@ def slope(path, theta=10.0, row=3):
 
     case = tomllib.loads((ROOT / "examples" / "pile_stability_2d.toml").read_text())
     mat = Simulation.from_case({k: v for k, v in case.items() if k not in ("study", "piles")}).eq.material
-    runs = {name: S.inclined_layer(case, theta, over) for name, over in SLOPE_RUNS.items()}
+    runs = {}
+    for name, over in SLOPE_RUNS.items():
+        try:
+            runs[name] = S.inclined_layer(case, theta, over, end=1.0, outputs=20)
+        except Exception as err:  # a run that stops non-physically is reported, not drawn
+            print(f"{name}: {err}")
     S.figure(mat, runs, theta, row, path)
     print("direct-shear peak (ratio, shear):", direct_shear_peak(mat))
     for name, ds in runs.items():
         h = S.history(ds, row)
-        print(f"{name}: t=0.3 s speed {h['speed'][-1]:.3f} m/s, A_yy/A_xx {h['anisotropy'][-1]:.4f}, "
+        print(f"{name}: t=1 s speed {h['speed'][-1]:.4f} m/s (0.3 s: {h['speed'][6]:.4f}), A_yy/A_xx {h['anisotropy'][-1]:.4f}, "
               f"tau/sigma_yy {h['ratio'][-1]:.3f} (max {np.nanmax(h['ratio']):.3f}), "
               f"sigma_xx/sigma_yy {h['lateral'][-1]:.3f}, shear {h['shear'][-1]:.4f}, "
               f"volume error {h['volume_error'][-1]:+.4f}")

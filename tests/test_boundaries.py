@@ -58,8 +58,9 @@ def _all_ghosts(eq, faces, w, where=None):
 
 @pytest.mark.parametrize("kind,d", [("hertz", 3), ("granular", 2)])
 def test_noslip_ghosts_reverse_every_velocity_component(kind, d):
-    """noslip: the mirror image of the wall (distortion included) with the tangential velocity
-    reversed too, so the face velocity (mean of the two cells beside it) is zero."""
+    """noslip: the reflected edge cells with every velocity component reversed, so the face
+    velocity (mean of the two cells beside it) is zero, and the distortion copied (the strain of
+    grains stuck to the wall is even through it; the free-slip wall mirrors it instead)."""
     eq = _equations(kind, d)
     w = _primitive(eq, (5,) * d, seed=d)
     noslip, wall = _all_ghosts(eq, [B.NoSlip(), B.Wall()], w)
@@ -69,7 +70,10 @@ def test_noslip_ghosts_reverse_every_velocity_component(kind, d):
             mirrored = np.asarray(B._edge(w, axis, side, NG))
             np.testing.assert_array_equal(g[1 : 1 + d], -mirrored[1 : 1 + d])
             np.testing.assert_array_equal(g[0], gw[0])
-            np.testing.assert_array_equal(g[1 + d :], gw[1 + d :])  # distortion: as the wall
+            np.testing.assert_array_equal(g[1 + d :], mirrored[1 + d :])  # distortion: copied
+            if kind == "granular":  # the free-slip wall mirrors the shear components instead
+                shear = [eq.a_index(i, j) for i in range(d) for j in range(d) if (i == axis) != (j == axis)]
+                np.testing.assert_array_equal(gw[shear], -mirrored[shear])
             near = NG - 1 if side == 0 else 0  # the ghost layer touching the face
             edge = np.asarray(B._replicate(w, axis, side, 1))
             face = 0.5 * (np.take(g, [near], axis=axis + 1) + edge)

@@ -217,6 +217,10 @@ def test_preparation_keys_are_validated():
         Simulation.from_case("examples/shear_band_2d.toml", ["preparation.damping_time=0.01"])
     with pytest.raises(CaseError, match="preparation.until = -1"):
         Simulation.from_case("examples/shear_band_2d.toml", ["preparation.until=-1"])
+    with pytest.raises(CaseError, match="relaxation.loose_friction = 0.5: needs material.model = 'granular' and gravity"):
+        Simulation.from_case("examples/shear_band_2d.toml", ["relaxation.loose_friction=0.5"])
+    with pytest.raises(CaseError, match="relaxation.loose_friction = -1"):
+        Simulation.from_case("examples/pile_stability_2d.toml", ["relaxation.loose_friction=-1"])
 
 
 def _pile_material():
@@ -246,17 +250,38 @@ def test_direct_shear_holds_the_normal_stress_and_peaks_above_the_fixed_volume_r
     assert peak > H.stress_ratio_peak(mat)[0] + 0.08
 
 
-@pytest.mark.xfail(strict=True, reason="measured: a 10 degree slope slides at 0.08 m/s after 0.3 s; the distortion "
-                   "drifts from the density and the layer loses its lateral stress (docs/piles.md)")
+def _slope_speed(ds):
+    last = ds.isel(time=-1)
+    grains = last["volume_fraction"].values > 0.3
+    return float(np.abs(last["velocity_x"].values[grains]).max())
+
+
+@pytest.mark.xfail(strict=True, reason="measured: with the defaults a 10 degree slope slides at 0.45 m/s after 1 s: "
+                   "the distortion of the free-surface cells drifts into the layer, which loses its lateral stress "
+                   "(docs/piles.md)")
 def test_infinite_slope_below_the_direct_shear_friction_angle_holds():
     """At 10 degrees, far below the direct-shear friction angle (34.6), an infinite slope must hold."""
     from hertzflow.analysis.slope import inclined_layer
 
     case, _ = _pile_material()
-    ds = inclined_layer(case, 10.0, outputs=3)
+    assert _slope_speed(inclined_layer(case, 10.0, end=1.0, outputs=2)) < 1e-3
+
+
+def test_infinite_slope_bulk_comes_to_rest_with_loose_grain_relaxation():
+    """With the surface cells' distortion relaxed (``relaxation.loose_grains``) the bulk of the 10 degree
+    slope comes to rest on the no-slip floor, and its shear stress balances the weight: ``tau/sigma_yy =
+    tan 10`` (measured: 0.177; speed 5e-6 to 1e-4 m/s at the fourth row after 1 s).  The two surface rows, out
+    of contact, keep creeping at 0.1-0.18 m/s (nothing but the scheme's dissipation holds them)."""
+    from hertzflow.analysis.slope import history, inclined_layer
+
+    case, _ = _pile_material()
+    ds = inclined_layer(case, 10.0, ["relaxation.loose_grains=true"], end=1.0, outputs=10)
     last = ds.isel(time=-1)
-    grains = last["volume_fraction"].values > 0.3
-    assert float(np.abs(last["velocity_x"].values[grains]).max()) < 1e-3
+    assert float(np.abs(last["velocity_x"].values[:, :9]).max()) < 2e-2  # rows 0-8 of the 12 in the layer
+    h = history(ds, 3)
+    assert h["speed"][-1] < 1e-3  # from 3e-2 at 0.05 s: a decaying elastic oscillation
+    np.testing.assert_allclose(h["ratio"][-3:], np.tan(np.radians(10.0)), rtol=0.03)
+    assert abs(h["anisotropy"][-1] - 1.0) < 0.01
 
 
 def test_level_layer_of_the_slope_helper_stays_at_rest():
@@ -271,3 +296,55 @@ def test_level_layer_of_the_slope_helper_stays_at_rest():
     assert np.max(h["speed"]) < 1e-9
     np.testing.assert_allclose(h["anisotropy"], 1.0, atol=1e-12)
     assert 0.0 < np.max(np.abs(h["volume_error"])) < 1e-3
+
+
+def _friction_column(mu, floor, alphas, u):
+    """One column of cells (x periodic, 1 wide) with volume fractions ``alphas`` (bottom first) and
+    tangential velocities ``u``, and the scheme of ``relaxation.loose_friction = mu``."""
+    import dataclasses
+
+    from hertzflow.numerics.step import Scheme
+
+    eq = Hyperelastic(material=MAT, gravity=(0.0, -9.81), dim=2, gravity_on=True)
+    a = np.asarray(alphas, float)[None, :]
+    rho = MAT.grain_density * a
+    s = np.sqrt(a / MAT.critical_volume_fraction)
+    q = np.stack([rho, rho * np.asarray(u, float)[None, :], np.zeros_like(rho), s, 0 * s, 0 * s, s])
+    scheme = dataclasses.replace(Scheme(), loose_friction=mu, friction_axis=1, friction_side=-1, friction_floor=floor)
+    return eq, scheme, jnp.asarray(q)
+
+
+def test_loose_friction_is_coulomb_and_conserves_momentum():
+    """``relaxation.loose_friction``: a loose cell (out of contact) sliding on grains in contact loses
+    ``mu rho g dt`` of momentum per unit volume, and the cell below gains it; a long step stops the
+    relative motion exactly (no reversal); grains in contact, or above a dilute cell, feel nothing."""
+    from hertzflow.numerics.step import loose_friction
+
+    mu, dt = 0.5, 1e-3
+    eq, scheme, q = _friction_column(mu, False, [0.62, 0.62, 0.5, 0.5, 0.1, 0.05], [0.0, 0.0, 1.0, 0.5, 2.0, 3.0])
+    out = np.asarray(loose_friction(scheme, eq, q, dt))
+    q = np.asarray(q)
+    dm = out[1, 0] - q[1, 0]
+    f = mu * 9.81 * dt * q[0, 0]  # the Coulomb impulse of each cell's weight
+    # cells 2-5 are loose: 2 slides forward on 1 (in contact), 3 lags behind 2 and is pulled, 4 slides on
+    # 3; 5 sits on 4 (alpha 0.1 < alpha_c0/2): free flight.  Cells 0 and 1 are in contact.
+    np.testing.assert_allclose(dm, [0.0, f[2], -f[2] - f[3], f[3] + f[4], -f[4], 0.0], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(dm.sum(), 0.0, atol=1e-12 * np.abs(q[1]).sum())  # momentum conserved
+    ke = lambda x: 0.5 * np.sum(x[1] ** 2 / x[0])  # noqa: E731
+    assert ke(out) < ke(q)
+    # a long step: the relative velocity of the pair stops, it is not reversed
+    eq, scheme, q = _friction_column(mu, False, [0.62, 0.5], [0.0, 1.0])
+    out = np.asarray(loose_friction(scheme, eq, q, 10.0))
+    u = out[1, 0] / out[0, 0]
+    np.testing.assert_allclose(u[1], u[0], rtol=1e-12)
+    np.testing.assert_allclose(out[1, 0].sum(), np.asarray(q)[1, 0].sum(), rtol=1e-12)
+
+
+def test_loose_friction_on_a_noslip_floor():
+    from hertzflow.numerics.step import loose_friction
+
+    mu, dt = 0.4, 2e-3
+    for floor, expected in ((True, 1.0 - mu * 9.81 * dt), (False, 1.0)):
+        eq, scheme, q = _friction_column(mu, floor, [0.5, 0.0], [1.0, 0.0])
+        out = np.asarray(loose_friction(scheme, eq, q, dt))
+        np.testing.assert_allclose(out[1, 0, 0] / out[0, 0, 0], expected, rtol=1e-12)

@@ -82,6 +82,19 @@ def well_balanced_axes(cfg: C.CaseConfig) -> tuple:
     return axes
 
 
+def _friction(cfg: C.CaseConfig) -> dict:
+    """``relaxation.loose_friction``: its coefficient, the gravity axis and side, and whether that side's
+    boundary is a no-slip floor."""
+    mu = float(cfg.relaxation.loose_friction)
+    g = list(cfg.physics.gravity)
+    if mu <= 0 or not any(g):
+        return {}
+    a = int(np.argmax(np.abs(g)))
+    side = -1 if g[a] < 0 else 1
+    face = getattr(cfg.boundary, f"{'xyz'[a]}_{'lower' if side < 0 else 'upper'}")
+    return dict(loose_friction=mu, friction_axis=a, friction_side=side, friction_floor=face.type == "noslip")
+
+
 def build_scheme(cfg: C.CaseConfig, devices: int = 1) -> Scheme:
     """The numerics of ``cfg``; ``devices``: how many the grid is split over (strips only on one
     CPU device: on a GPU they would serialise the work that its threads share)."""
@@ -92,6 +105,7 @@ def build_scheme(cfg: C.CaseConfig, devices: int = 1) -> Scheme:
         well_balanced=well_balanced_axes(cfg), vacuum_fraction=float(n.vacuum_fraction),
         strip_cells=int(n.strip_cells) if strips else 0,
         damping_time=float(cfg.preparation.damping_time), damping_until=float(cfg.preparation.until),
+        **_friction(cfg),
     )
 
 

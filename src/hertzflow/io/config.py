@@ -195,6 +195,10 @@ class RelaxationConfig(_Strict):
         "relaxation.loose_time"
     )
     loose_time: Annotated[float, Field(ge=0)] = Field(0.0, description="relaxation time of loose grains [s] (0: at once)")
+    loose_friction: Annotated[float, Field(ge=0, le=10)] = Field(
+        0.0, description="Coulomb friction coefficient of loose grains (out of contact) on the grains below them "
+        "(along gravity) and on a no-slip floor: a closure for partly filled surface cells (0: off)"
+    )
 
 
 class PreparationConfig(_Strict):
@@ -582,6 +586,9 @@ class CaseConfig(_Strict):
             raise ValueError(f"preparation: damping_time = {pr.damping_time} and until = {pr.until} must be set "
                              "together (both > 0) or not at all")
         r = self.relaxation
+        if r.loose_friction > 0 and not (isinstance(self.material, GranularMaterialConfig) and any(self.physics.gravity)):
+            raise ValueError(f"relaxation.loose_friction = {r.loose_friction}: needs material.model = 'granular' "
+                             "and gravity")
         if (r.model != "none" or r.loose_grains) and not isinstance(self.material, GranularMaterialConfig):
             raise ValueError(f"relaxation.model = '{r.model}': relaxes the distortion, needs material.model = 'granular'")
         if r.yield_strain is not None and r.model != "yield":

@@ -9,7 +9,8 @@ Registered by the names used in case files (PyClaw style):
   mirrors too), normal velocity reversed, tangential velocity kept;
 * ``noslip``: a wall at rest that also holds the grains: the mirror image with
   *every* velocity component reversed, so the face velocity is zero (normal
-  and tangential);
+  and tangential), and the distortion of the hyperelastic model *copied*, not
+  mirrored (below);
 * ``friction``: a Coulomb frictional wall of coefficient ``mu`` (below);
 * ``velocity``: a piston: mirrored state with normal velocity ``2 u_b - u``,
   so the face moves at ``u_b(t)``;
@@ -181,12 +182,22 @@ class Wall(ImposedVelocity):
 @register_boundary("noslip")
 @pytree_dataclass
 class NoSlip:
-    """Wall at rest holding the grains: mirror image with every velocity component reversed."""
+    """Wall at rest holding the grains: the edge cells reflected with every velocity component
+    reversed (the odd extension of the velocity through the wall) and the distortion copied.
+
+    Grains stuck to the wall have an odd displacement through it, so the strain components
+    ``dd_i/dx_axis`` are even: ``A_ij`` with ``j = axis``, the shear strain across the wall
+    included, is copied (for the in-plane ``A_ij``, ``j != axis``, the same holds for states
+    uniform along the wall, the case that matters).  The ghost then has the interior's shear
+    stress, and the central part of the numerical flux carries it: the wall holds a static shear
+    load.  The mirror image (``A_xy -> -A_xy``, a free-slip symmetry plane) would carry none;
+    only Rusanov's dissipation ``s rho u_t`` would resist, and a layer on a slope would creep at
+    ``u_t ~ 2 tau / (s rho)``: measured 0.078 m/s at 10 degrees (docs/piles.md)."""
 
     def ghosts(self, eq, w, axis, side, t, ng):
         g = _edge(w, axis, side, ng)
         d = eq.dim
-        return _mirror(eq, g, axis).at[1 : 1 + d].set(-g[1 : 1 + d])
+        return g.at[1 : 1 + d].set(-g[1 : 1 + d])
 
 
 def _minmod_inverse(J, D):

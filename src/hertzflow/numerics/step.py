@@ -43,6 +43,13 @@ class Scheme:
     #: dynamic relaxation: momentum decay time while ``t < damping_until`` (``[preparation]``; 0: off)
     damping_time: float = 0.0
     damping_until: float = 0.0
+    #: Coulomb friction of loose grains on the grains below them (``relaxation.loose_friction``; 0: off),
+    #: along the gravity axis ``friction_axis`` (``friction_side`` -1: gravity towards its lower end),
+    #: and on that end's wall when ``friction_floor`` (a no-slip floor)
+    loose_friction: float = 0.0
+    friction_axis: int = 0
+    friction_side: int = -1
+    friction_floor: bool = False
 
 
 def _sl(x, axis, start, stop):
@@ -287,12 +294,62 @@ def step(scheme, eq, faces, q, t, dt, dx):
         q_new = q_new + dt * gravity_source(scheme, eq, q_half, face_kinds(faces), dx)
     if hasattr(eq, "relax"):
         q_new = eq.relax(q_new, dt)
+    if scheme.loose_friction > 0.0:
+        q_new = loose_friction(scheme, eq, q_new, dt)
     if scheme.damping_time > 0.0:  # exact decay of the momentum, during the preparation only
         keep = jnp.where(t < scheme.damping_until, jnp.exp(-dt / scheme.damping_time), 1.0).astype(q.dtype)
         q_new = q_new.at[1:1 + eq.dim].multiply(keep)
     if scheme.vacuum_fraction > 0.0:
         return vacuum(scheme, eq, q_new)
     return q_new, jnp.zeros((), q.dtype)
+
+
+def loose_friction(scheme, eq, q, dt):
+    """Coulomb friction of loose grains on the grains they rest on (``relaxation.loose_friction``).
+
+    A cell out of contact (``delta <= 0``: an energy-free gas, no stress) whose neighbour below
+    (along gravity) holds grains (volume fraction at least ``alpha_c0/2``) rests on it with the
+    normal force ``rho |g_n|`` per unit volume; their tangential relative velocity is resisted by
+    the traction ``mu rho |g_n|`` and at most stopped: the impulse per unit volume is
+    ``min(mu rho |g_n| dt, |du| rho rho_b/(rho + rho_b))`` against ``du``, and the cell below gets
+    its opposite (momentum is conserved; a no-slip floor takes the impulse of the bottom row).
+    A sub-cell closure for the surface: grains at a free surface are held by their weight's
+    friction, which a partly filled cell out of contact cannot carry (docs/piles.md)."""
+    d, a, side = eq.dim, scheme.friction_axis, scheme.friction_side
+    n = q.shape[a + 1]
+    mat = eq.material
+    rho = q[0]
+    safe = jnp.where(rho > 0.0, rho, 1.0)
+    loose = (mat.overlap(1.0 / safe, eq.distortion(q)) <= 0.0) & (rho > 0.0)
+
+    def below(x):  # the neighbour on the gravity side, and whether it exists
+        lo, hi = (0, n - 1) if side < 0 else (1, n)
+        inner = jax.lax.slice_in_dim(x, lo, hi, axis=x.ndim - d + a)
+        edge = jnp.zeros_like(jax.lax.slice_in_dim(x, 0, 1, axis=x.ndim - d + a))
+        parts = [edge, inner] if side < 0 else [inner, edge]
+        return jnp.concatenate(parts, axis=x.ndim - d + a)
+
+    qb = below(q)
+    has = below(jnp.ones_like(rho)) > 0.5
+    rho_b = qb[0]
+    dense = rho_b >= 0.5 * mat.critical_volume_fraction * mat.grain_density
+    floor = ~has & scheme.friction_floor
+    on = loose & ((has & dense) | floor)
+    tang = [b for b in range(d) if b != a]
+    safe_b = jnp.where(rho_b > 0.0, rho_b, 1.0)
+    du = [q[1 + b] / safe - jnp.where(has, qb[1 + b] / safe_b, 0.0) for b in tang]
+    speed = jnp.sqrt(sum(x * x for x in du))
+    reduced = jnp.where(has, rho * rho_b / jnp.maximum(rho + rho_b, 1e-300), rho)  # the floor: infinite mass
+    impulse = jnp.minimum(scheme.loose_friction * rho * jnp.abs(eq.gravity[a]) * dt, speed * reduced)
+    per = jnp.where(on & (speed > 0.0), impulse / jnp.where(speed > 0.0, speed, 1.0), 0.0)
+    out = q
+    for b, x in zip(tang, du):
+        p = per * x  # taken from the loose cell, given to the cell below
+        given = jax.lax.slice_in_dim(p, 1, n, axis=a) if side < 0 else jax.lax.slice_in_dim(p, 0, n - 1, axis=a)
+        pad = jnp.zeros_like(jax.lax.slice_in_dim(p, 0, 1, axis=a))
+        given = jnp.concatenate([given, pad] if side < 0 else [pad, given], axis=a)
+        out = out.at[1 + b].add(given - p)
+    return out
 
 
 def vacuum(scheme, eq, q):
