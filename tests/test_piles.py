@@ -348,3 +348,31 @@ def test_loose_friction_on_a_noslip_floor():
         eq, scheme, q = _friction_column(mu, floor, [0.5, 0.0], [1.0, 0.0])
         out = np.asarray(loose_friction(scheme, eq, q, dt))
         np.testing.assert_allclose(out[1, 0, 0] / out[0, 0, 0], expected, rtol=1e-12)
+
+
+@pytest.mark.parametrize("mu", [0.69, 0.1])
+def test_infinite_slope_on_a_coulomb_floor(mu):
+    """A 10 degree slope (tan 10 = 0.176) on a ``friction`` floor: held statically by mu = 0.69, as on the
+    no-slip floor; on mu = 0.1 the layer slides as a Coulomb block, g (sin 10 - mu cos 10) = 0.737 m/s2
+    (measured 0.778: the friction takes the normal stress of the edge cell, 96 % of the weight)."""
+    import copy
+
+    from hertzflow.analysis.slope import history, inclined_layer
+
+    case, _ = _pile_material()
+    case = copy.deepcopy(case)
+    case["boundary"]["y_lower"] = {"type": "friction", "coefficient": mu}
+    holds = mu > np.tan(np.radians(10.0))
+    # (sliding, the surface cells stop non-physically at 0.95 s: the layer is followed to 0.6 s)
+    ds = inclined_layer(case, 10.0, ["relaxation.loose_grains=true"], end=1.0 if holds else 0.6, outputs=10)
+    h = history(ds, 3)
+    floor = ds.isel(x=0, y=0)["velocity_x"].values
+    if holds:
+        assert h["speed"][-1] < 1e-3 and abs(floor[-1]) < 1e-3
+        np.testing.assert_allclose(h["ratio"][-3:], np.tan(np.radians(10.0)), rtol=0.03)
+    else:
+        mean = ((ds.density * ds.velocity_x).sum(("x", "y")) / ds.density.sum(("x", "y"))).values
+        accel = np.diff(mean)[2:] / np.diff(ds.time.values)[2:]  # after the first 0.1 s
+        coulomb = 9.81 * (np.sin(np.radians(10.0)) - mu * np.cos(np.radians(10.0)))
+        np.testing.assert_allclose(accel, coulomb, rtol=0.07)
+        assert floor[-1] > 0.4

@@ -73,6 +73,14 @@ the edge cell carries) for minmod, van Leer and MC (``tests/test_boundaries.py``
 ``mu = 0`` is the free-slip ``wall`` exactly (``beta = 0``, ``x = 0``); where
 ``|u_t| = 0``, ``beta = 1`` (0 if also ``mu sigma_n = 0``: the same ghost).
 
+Static friction (the granular model, ``Friction.static``): where the wall can
+hold the grains, with the shear stress of the edge cell and the no-slip jump's
+traction together within the limit, ``|sigma_nt| + s rho |u_t| <= mu
+sigma_n``, the face is ``noslip``: the ghost copies the distortion, so the
+central flux carries ``sigma_nt`` and a layer on a slope is held elastically.
+Elsewhere the distortion is mirrored and the traction is ``mu sigma_n`` while
+sliding, as above.
+
 Sleepers (``sleepers``): sleeper ``n = 0 .. number-1`` covers ``first + n
 spacing -+ width/2`` along the track axis (and ``extent`` along the third axis
 in 3D, by default the whole face) and carries ``p_b(t - n spacing/speed)``,
@@ -247,6 +255,22 @@ class Friction:
         tiny = jnp.finfo(edge.dtype).tiny
         return jnp.minimum(1.0, self.coefficient * sigma_n / jnp.maximum(needed, tiny))
 
+    def static(self, eq, edge, axis):
+        """``(stick, beta)`` of the edge cells of a granular material.  ``stick`` where the grains can be
+        held, the wall's shear stress and the no-slip velocity jump together within the Coulomb limit,
+        ``|sigma_nt| + s rho |u_t| <= mu sigma_n``: the ghosts then copy the distortion (as ``noslip``),
+        the central flux carries ``sigma_nt`` and ``beta = 1``.  Elsewhere the grains slide: the
+        mirrored distortion (no shear in the central flux) and ``beta`` of :meth:`slip`."""
+        d = eq.dim
+        q = eq.to_conserved(edge)
+        sig = eq.stress(q)
+        sigma_n = jnp.maximum(-sig[axis][axis], 0.0)
+        tau = jnp.sqrt(sum(sig[axis][b] * sig[axis][b] for b in range(d) if b != axis))
+        ut = jnp.sqrt(sum(edge[1 + b] * edge[1 + b] for b in range(d) if b != axis))
+        needed = eq.max_speed(q, axis) * edge[0] * ut
+        stick = tau + needed <= self.coefficient * sigma_n
+        return stick, jnp.where(stick, 1.0, self.slip(eq, edge, axis))
+
     def average_jump(self, jump, d):
         """The jump ``x`` of cell averages (edge minus ghost) whose limited reconstruction leaves the
         face jump ``jump``: ``x - lim(x, |d|)/2 = |jump|`` (sign of ``jump``), ``d`` the interior difference
@@ -278,6 +302,10 @@ class Friction:
         edge = _replicate(w, axis, side, 1)
         inner = _take(w, axis, 1, 2) if side == 0 else _take(w, axis, n - 2, n - 1)
         beta = self.slip(eq, edge, axis)
+        if hasattr(eq, "a_index"):  # static friction: the distortion (shear stress) below the Coulomb limit
+            stick, beta = self.static(eq, edge, axis)
+            held = jnp.broadcast_to(stick, g.shape[1:])[None]
+            out = jnp.where(held, g.at[1 + axis].set(-g[1 + axis]), out)
         for b in tangential:
             x = self.average_jump(2.0 * beta * edge[1 + b], inner[1 + b] - edge[1 + b])
             out = out.at[1 + b].set(g[1 + b] - x)
