@@ -431,29 +431,19 @@ def test_mirror_flips_normal_velocity_and_mixed_distortion_components():
         np.testing.assert_allclose(sm, np.einsum("ij,jkn,kl->iln", R, s, R), rtol=1e-12, atol=1e-6)
 
 
-def test_wall_ghosts_mirror_the_distortion_when_hooked():
-    import inspect
-
+def test_wall_ghosts_mirror_the_distortion():
     from hertzflow.numerics import boundaries as B
 
-    if "mirror" not in inspect.getsource(B.ImposedVelocity.ghosts):
-        pytest.skip("boundaries.ImposedVelocity.ghosts does not call eq.mirror yet (hook pending)")
     eq = Hyperelastic(material=granular(), gravity=(0.0, 0.0), dim=2)
     w = eq.to_primitive(_random_states(eq, 6, seed=5).reshape(7, 6, 1))
     g = B.Wall().ghosts(eq, w, 0, 0, 0.0, 2)
     np.testing.assert_allclose(g, eq.mirror(jnp.flip(w[:, :2], axis=1), 0))
 
 
-def test_wall_is_the_mirror_of_the_full_domain_when_hooked():
+def test_wall_is_the_mirror_of_the_full_domain():
     """A shear and compression pulse reflected by a wall at x = 0 equals, to round-off, the full-domain run
-    of the mirror-symmetric data (u_x odd, u_y even, A_xy and A_yx odd).  Measured with the hook: 4e-15
+    of the mirror-symmetric data (u_x odd, u_y even, A_xy and A_yx odd).  Measured: 4e-15
     (density) and 2e-13 (stress_xy) relative; without it the shear stress is wrong by O(1)."""
-    import inspect
-
-    from hertzflow.numerics import boundaries as B
-
-    if "mirror" not in inspect.getsource(B.ImposedVelocity.ghosts):
-        pytest.skip("boundaries.ImposedVelocity.ghosts does not call eq.mirror yet (hook pending)")
     out = {}
     for name, lower, cells, xl in (("full", -5.0, 100, "transmissive"), ("half", 0.0, 50, "wall")):
         c = _granular_case(threshold_drop=0.04, shear_scale=0.1)
