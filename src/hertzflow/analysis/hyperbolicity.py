@@ -140,15 +140,9 @@ def hyperbolicity_map(material, alphas, shears, dim=2, directions=None, tol=1e-7
 
 def simple_shear_states(eq, alpha, shears):
     """Conserved states (``nvar, N``) of the simple shears ``shears`` at the volume fraction ``alpha``, at rest."""
-    d = eq.dim
-    m = eq.material
     g = np.asarray(shears, float)
-    s = (alpha / float(m.critical_volume_fraction)) ** (1.0 / d)
-    rows = [np.full_like(g, float(m.grain_density) * alpha)] + [np.zeros_like(g)] * d
-    for i in range(d):
-        for j in range(d):
-            rows.append(np.full_like(g, s if i == j else 0.0) - (s * g if (i, j) == (0, 1) else 0.0))
-    return np.stack(rows)
+    s = (alpha / float(eq.material.critical_volume_fraction)) ** (1.0 / eq.dim)
+    return _sheared_states(eq, s, g, np.ones_like(g))
 
 
 def stress_ratio(material, alpha, shears, dim=2):

@@ -316,18 +316,13 @@ def loose_friction(scheme, eq, q, dt):
     A sub-cell closure for the surface: grains at a free surface are held by their weight's
     friction, which a partly filled cell out of contact cannot carry (docs/piles.md)."""
     d, a, side = eq.dim, scheme.friction_axis, scheme.friction_side
-    n = q.shape[a + 1]
     mat = eq.material
     rho = q[0]
     safe = jnp.where(rho > 0.0, rho, 1.0)
     loose = (mat.overlap(1.0 / safe, eq.distortion(q)) <= 0.0) & (rho > 0.0)
 
-    def below(x):  # the neighbour on the gravity side, and whether it exists
-        lo, hi = (0, n - 1) if side < 0 else (1, n)
-        inner = jax.lax.slice_in_dim(x, lo, hi, axis=x.ndim - d + a)
-        edge = jnp.zeros_like(jax.lax.slice_in_dim(x, 0, 1, axis=x.ndim - d + a))
-        parts = [edge, inner] if side < 0 else [inner, edge]
-        return jnp.concatenate(parts, axis=x.ndim - d + a)
+    def below(x):  # the neighbour on the gravity side (zero beyond the grid)
+        return _neighbour(x, x.ndim - d + a, side)
 
     qb = below(q)
     has = below(jnp.ones_like(rho)) > 0.5
@@ -344,12 +339,17 @@ def loose_friction(scheme, eq, q, dt):
     per = jnp.where(on & (speed > 0.0), impulse / jnp.where(speed > 0.0, speed, 1.0), 0.0)
     out = q
     for b, x in zip(tang, du):
-        p = per * x  # taken from the loose cell, given to the cell below
-        given = jax.lax.slice_in_dim(p, 1, n, axis=a) if side < 0 else jax.lax.slice_in_dim(p, 0, n - 1, axis=a)
-        pad = jnp.zeros_like(jax.lax.slice_in_dim(p, 0, 1, axis=a))
-        given = jnp.concatenate([given, pad] if side < 0 else [pad, given], axis=a)
-        out = out.at[1 + b].add(given - p)
+        p = per * x  # taken from the loose cell, given to the cell below (what the cell above gives)
+        out = out.at[1 + b].add(_neighbour(p, a, -side) - p)
     return out
+
+
+def _neighbour(x, axis, side):
+    """``x`` shifted so that cell ``i`` holds cell ``i + side`` (``side`` = -1 or 1), zero beyond the grid."""
+    n = x.shape[axis]
+    inner = jax.lax.slice_in_dim(x, 0, n - 1, axis=axis) if side < 0 else jax.lax.slice_in_dim(x, 1, n, axis=axis)
+    zero = jnp.zeros_like(jax.lax.slice_in_dim(x, 0, 1, axis=axis))
+    return jnp.concatenate([zero, inner] if side < 0 else [inner, zero], axis=axis)
 
 
 def vacuum(scheme, eq, q):
