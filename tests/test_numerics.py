@@ -261,7 +261,7 @@ def test_strips_give_the_one_pass_result(base, over):
     for cells in (0, 1):
         sim = Simulation.from_case(EXAMPLES / f"{base}.toml", over + [f"numerics.strip_cells={cells}"])
         q0 = sim.initial_state()
-        assert strip_rows(sim.scheme, sim.eq, q0.shape[1:]) == (16 if cells else 0)
+        assert strip_rows(sim.scheme, q0.shape[1:]) == (16 if cells else 0)
         dx = tuple(jnp.asarray(v, sim.dtype) for v in sim.grid.dx)
         speed = max(float(jnp.max(sim.eq.max_speed(q0, a))) for a in range(sim.eq.dim))
         res = advance(sim.scheme, sim.eq, sim.faces, q0, 0.0, 1e3, 12, dx, 0.0)

@@ -241,19 +241,25 @@ class Friction:
     reconstruction: str = static("muscl-hancock")
     limiter: str = static("minmod")
 
-    def slip(self, eq, edge, axis):
-        """``beta`` of the edge cells (primitive ``edge``, one layer along ``axis``)."""
+    def _loads(self, eq, edge, axis):
+        """``(sigma, sigma_n, needed)`` of the edge cells (primitive ``edge``, one layer along ``axis``):
+        the stress (None without a distortion), the normal compression and the traction of the no-slip
+        jump ``2 u_t`` (``beta = 1``), ``s rho |u_t|``."""
         d = eq.dim
         q = eq.to_conserved(edge)
-        if hasattr(eq, "stress"):
-            sigma_nn = eq.stress(q)[axis][axis]
-        else:
-            sigma_nn = -eq.pressure(q)
-        sigma_n = jnp.maximum(-sigma_nn, 0.0)
+        sig = eq.stress(q) if hasattr(eq, "stress") else None
+        sigma_nn = sig[axis][axis] if sig is not None else -eq.pressure(q)
         ut = jnp.sqrt(sum(edge[1 + b] * edge[1 + b] for b in range(d) if b != axis))
-        needed = eq.max_speed(q, axis) * edge[0] * ut  # the traction of the no-slip jump 2 u_t (beta = 1)
-        tiny = jnp.finfo(edge.dtype).tiny
+        return sig, jnp.maximum(-sigma_nn, 0.0), eq.max_speed(q, axis) * edge[0] * ut
+
+    def _beta(self, sigma_n, needed):
+        tiny = jnp.finfo(needed.dtype).tiny
         return jnp.minimum(1.0, self.coefficient * sigma_n / jnp.maximum(needed, tiny))
+
+    def slip(self, eq, edge, axis):
+        """``beta`` of the edge cells (primitive ``edge``, one layer along ``axis``)."""
+        _, sigma_n, needed = self._loads(eq, edge, axis)
+        return self._beta(sigma_n, needed)
 
     def static(self, eq, edge, axis):
         """``(stick, beta)`` of the edge cells of a granular material.  ``stick`` where the grains can be
@@ -261,15 +267,10 @@ class Friction:
         ``|sigma_nt| + s rho |u_t| <= mu sigma_n``: the ghosts then copy the distortion (as ``noslip``),
         the central flux carries ``sigma_nt`` and ``beta = 1``.  Elsewhere the grains slide: the
         mirrored distortion (no shear in the central flux) and ``beta`` of :meth:`slip`."""
-        d = eq.dim
-        q = eq.to_conserved(edge)
-        sig = eq.stress(q)
-        sigma_n = jnp.maximum(-sig[axis][axis], 0.0)
-        tau = jnp.sqrt(sum(sig[axis][b] * sig[axis][b] for b in range(d) if b != axis))
-        ut = jnp.sqrt(sum(edge[1 + b] * edge[1 + b] for b in range(d) if b != axis))
-        needed = eq.max_speed(q, axis) * edge[0] * ut
+        sig, sigma_n, needed = self._loads(eq, edge, axis)
+        tau = jnp.sqrt(sum(sig[axis][b] * sig[axis][b] for b in range(eq.dim) if b != axis))
         stick = tau + needed <= self.coefficient * sigma_n
-        return stick, jnp.where(stick, 1.0, self.slip(eq, edge, axis))
+        return stick, jnp.where(stick, 1.0, self._beta(sigma_n, needed))
 
     def average_jump(self, jump, d):
         """The jump ``x`` of cell averages (edge minus ghost) whose limited reconstruction leaves the
@@ -301,11 +302,12 @@ class Friction:
         n = w.shape[axis + 1]
         edge = _replicate(w, axis, side, 1)
         inner = _take(w, axis, 1, 2) if side == 0 else _take(w, axis, n - 2, n - 1)
-        beta = self.slip(eq, edge, axis)
         if hasattr(eq, "a_index"):  # static friction: the distortion (shear stress) below the Coulomb limit
             stick, beta = self.static(eq, edge, axis)
             held = jnp.broadcast_to(stick, g.shape[1:])[None]
             out = jnp.where(held, g.at[1 + axis].set(-g[1 + axis]), out)
+        else:
+            beta = self.slip(eq, edge, axis)
         for b in tangential:
             x = self.average_jump(2.0 * beta * edge[1 + b], inner[1 + b] - edge[1 + b])
             out = out.at[1 + b].set(g[1 + b] - x)

@@ -72,13 +72,13 @@ def flux_divergence(scheme, eq, faces, q, t, dt, dx):
     """
     w = pad(eq, faces, eq.to_primitive(q), t, GHOSTS)
     kinds = face_kinds(faces)
-    rows = strip_rows(scheme, eq, q.shape[1:])
+    rows = strip_rows(scheme, q.shape[1:])
     if rows:
         return _strips(scheme, eq, w, q, dt, dx, kinds, rows)
     return _divergence(scheme, eq, w, dt, dx, q=q, kinds=kinds)
 
 
-def strip_rows(scheme, eq, shape):
+def strip_rows(scheme, shape):
     """Rows (along the first axis) per strip of ``_strips``, or 0 for one pass over the grid.
 
     Strips need the first axis free of anything non-local along it: no gravity along it (no
