@@ -83,6 +83,10 @@ def test_case_file_rejects_unknown_shear_law_and_full_energy():
         load_case(_granular_case(shear_law="cubic"))
     with pytest.raises(CaseError, match="energy"):
         load_case(_granular_case(energy="full"))
+    c = case_dict("riemann_1d")
+    c["numerics"]["flux"] = "acoustic"
+    with pytest.raises(CaseError, match="numerics.flux = 'acoustic': needs material.model = 'granular'"):
+        load_case(c)
 
 
 # -- stress -------------------------------------------------------------------------
@@ -470,7 +474,7 @@ def test_wall_is_the_mirror_of_the_full_domain():
 
 
 # -- trust, for this model too: conservation and flux consistency ---------------------------
-@pytest.mark.parametrize("flux", ["rusanov", "hll"])
+@pytest.mark.parametrize("flux", ["rusanov", "hll", "acoustic"])
 def test_flux_consistency_on_sheared_states(flux):
     from hertzflow.numerics.fluxes import FLUXES
 
@@ -479,6 +483,60 @@ def test_flux_consistency_on_sheared_states(flux):
         q = _random_states(eq, 16, seed=d)
         for axis in range(d):
             np.testing.assert_allclose(FLUXES[flux](eq, q, q, axis), eq.flux(q, axis), rtol=1e-11, atol=1e-6)
+
+
+def _traction_x(eq, alpha, A):
+    sig = eq.stress(_state(eq, alpha, A)[:, None])
+    return np.array([float(sig[0][0][0]), float(sig[1][0][0])])
+
+
+def test_acoustic_flux_keeps_grains_at_rest_under_continuous_traction():
+    """Two states at rest with the same traction on the face (sigma_xx, sigma_yx) but different distortions
+    and densities (a sheared state next to one strained differently across the face): the acoustic flux
+    carries no mass and no distortion, and the momentum flux is the traction; Rusanov diffuses both states
+    into each other (here ~1e2 kg/m2/s of mass)."""
+    from scipy.optimize import fsolve
+
+    from hertzflow.numerics.fluxes import FLUXES
+
+    eq = Hyperelastic(material=granular(), gravity=(0.0, 0.0), dim=2)
+    AL = np.array([[1.02, 0.03], [0.01, 0.99]])
+    target = _traction_x(eq, 0.6 * np.linalg.det(AL), AL)
+
+    def right(v):  # A_yy changed by 1.5 %: solve A_xx, A_xy for the same traction (alpha = alpha_c0 det A)
+        A = np.array([[v[0], v[1]], [0.01, 0.99 * 1.015]])
+        return A
+
+    v = fsolve(lambda v: (_traction_x(eq, 0.6 * np.linalg.det(right(v)), right(v)) - target) / abs(target[0]),
+               [1.02, 0.03], xtol=1e-14)
+    AR = right(v)
+    np.testing.assert_allclose(_traction_x(eq, 0.6 * np.linalg.det(AR), AR), target, rtol=1e-10, atol=1e-9 * abs(target[0]))
+    ql = _state(eq, 0.6 * np.linalg.det(AL), AL)[:, None]
+    qr = _state(eq, 0.6 * np.linalg.det(AR), AR)[:, None]
+    assert abs(float(qr[0, 0] - ql[0, 0])) > 10.0 and abs(float(qr[6, 0] - ql[6, 0])) > 0.01
+    f = np.asarray(FLUXES["acoustic"](eq, ql, qr, 0))[:, 0]
+    scale = abs(target[0])
+    assert np.abs(f[[0, 3, 4, 5, 6]]).max() < 1e-10 * scale  # mass and distortion: none
+    np.testing.assert_allclose(f[1:3], -target, rtol=1e-9, atol=1e-9 * scale)  # momentum: the traction
+    assert abs(float(FLUXES["rusanov"](eq, ql, qr, 0)[0, 0])) > 1.0
+
+
+def test_acoustic_flux_free_surface():
+    """Compacted grains at rest next to a vacuum cell: the face is traction-free (momentum flux 0) and the
+    grains expand into the vacuum at the acoustic solver's face velocity ``u* = -sigma_xx / (rho c)``."""
+    from hertzflow.numerics.fluxes import FLUXES
+
+    eq = Hyperelastic(material=granular(), gravity=(0.0, 0.0), dim=2)
+    A = (0.62 / 0.6) ** 0.5 * np.eye(2)
+    ql = _state(eq, 0.62, A)[:, None]
+    qr = eq.rest_state(jnp.full((1,), 2700.0 * 1e-8))
+    sxx = float(eq.stress(ql)[0][0][0])
+    c = float(eq.wave_speed(ql, 0)[0])
+    f = np.asarray(FLUXES["acoustic"](eq, ql, qr, 0))[:, 0]
+    assert sxx < 0.0
+    assert np.abs(f[1:3]).max() < 1e-6 * abs(sxx)
+    np.testing.assert_allclose(f[0], -sxx / c, rtol=1e-6)  # rho_L u*
+    np.testing.assert_allclose(f[3], A[0, 0] * (-sxx / (2700.0 * 0.62 * c)), rtol=1e-6)  # A_xx u*
 
 
 def test_2d_conservation_with_shear_dependence():

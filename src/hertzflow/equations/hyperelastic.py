@@ -313,6 +313,62 @@ class Hyperelastic:
                 out.append(Au if j == axis else zero)
         return _pack(q, out)
 
+    def acoustic_flux(self, ql, qr, axis: int):
+        """Godunov-type flux from the acoustic (traction-velocity) Riemann problem of each face.
+
+        Impedances ``Z = rho (c + |u_n|)`` (``c``: the fastest acoustic speed along ``axis``)
+        give the face velocity and traction (Godunov's acoustic solver for solids: e.g.
+        Miller & Colella, J. Comput. Phys. 167 (2001); Toro 2009, sec. 9.3 for the scalar
+        case), from the tractions ``t_i = sigma_{i,axis}``:
+
+            u* = (Z_L u_L + Z_R u_R + t_R - t_L) / (Z_L + Z_R)
+            t* = (Z_R t_L + Z_L t_R + Z_L Z_R (u_R - u_L)) / (Z_L + Z_R)
+
+        and the donor cell of ``u*_n`` carries mass, momentum and distortion:
+        ``(rho u*_n, rho u u*_n - t*, A u* (column axis))``.  Grains at rest with continuous
+        traction see no dissipation at all (``u* = 0``), whatever their distortion and density
+        jumps: a static stress field balanced by gravity is kept, where Rusanov diffuses the
+        distortion at the acoustic speed.  A traction-free vacuum side (``Z_R = 0``) gives the
+        free-surface condition ``t* = 0``.  Two loose cells (``c = 0``) collide with the
+        momentum flux of a pressureless gas.
+        """
+        d = self.dim
+
+        def parts(q):
+            rho = q[0]
+            inv = thermo.specific_volume(rho)
+            u = [q[1 + k] * inv for k in range(d)]
+            A = self.distortion(q)
+            sig, _ = self.stress_from(rho, A)
+            return rho, u, A, [sig[i][axis] for i in range(d)], self.wave_speed(q, axis)
+
+        rL, uL, AL, tL, cL = parts(ql)
+        rR, uR, AR, tR, cR = parts(qr)
+        jump = jnp.abs(uR[axis] - uL[axis])
+        c = jnp.maximum(cL, cR) + jump
+        ZL, ZR = rL * c, rR * c
+        zs = ZL + ZR
+        ok = zs > 0.0
+        safe = jnp.where(ok, zs, 1.0)
+        us = [jnp.where(ok, (ZL * uL[i] + ZR * uR[i] + tR[i] - tL[i]) / safe, 0.5 * (uL[i] + uR[i])) for i in range(d)]
+        ts = [jnp.where(ok, (ZR * tL[i] + ZL * tR[i] + ZL * ZR * (uR[i] - uL[i])) / safe, 0.5 * (tL[i] + tR[i]))
+              for i in range(d)]
+        un = us[axis]
+        left = un > 0.0
+
+        def donor(a, b):
+            return jnp.where(left, a, b)
+
+        out = [donor(ql[0], qr[0]) * un]
+        for i in range(d):
+            out.append(donor(ql[1 + i], qr[1 + i]) * un - ts[i])
+        zero = jnp.zeros_like(un)
+        for i in range(d):
+            Au = sum(donor(AL[i][k], AR[i][k]) * us[k] for k in range(d))
+            for j in range(d):
+                out.append(Au if j == axis else zero)
+        return _pack(ql, out)
+
     def source(self, q):
         rho = q[0]
         zero = jnp.zeros_like(rho)

@@ -134,7 +134,11 @@ class TimeConfig(_Strict):
 class NumericsConfig(_Strict):
     reconstruction: Literal["muscl-hancock", "godunov"] = "muscl-hancock"
     limiter: Literal["minmod", "vanleer", "mc"] = "minmod"
-    flux: Literal["rusanov", "hll"] = "rusanov"
+    flux: Literal["rusanov", "hll", "acoustic"] = Field(
+        "rusanov",
+        description="numerical flux: Rusanov (local Lax-Friedrichs), HLL, or 'acoustic' (granular model: the "
+        "traction-velocity Godunov solver, no dissipation for grains at rest under continuous traction)",
+    )
     precision: Literal["float64", "float32"] = "float64"
     positivity: bool = Field(
         False,
@@ -498,6 +502,10 @@ class CaseConfig(_Strict):
     @model_validator(mode="after")
     def _cross_checks(self):
         d = self.dim
+        if self.numerics.flux == "acoustic" and getattr(self.material, "model", None) != "granular":
+            raise ValueError(f"numerics.flux = 'acoustic': needs material.model = 'granular' (the traction-velocity "
+                             f"solver of the hyperelastic model), not {getattr(self.material, 'model', None)!r}; "
+                             "use 'rusanov' or 'hll'")
         if self.physics.gravity and len(self.physics.gravity) != d:
             raise ValueError(f"physics.gravity = {self.physics.gravity}: needs {d} component(s), one per axis")
         gas = isinstance(self.material, IdealGasMaterialConfig)

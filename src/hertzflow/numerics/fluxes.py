@@ -35,3 +35,9 @@ def hll(eq, ql, qr, axis):
         lambda a, b, l, r: jnp.where(width > 0.0, (sr * a - sl * b + sl * sr * (r - l)) / safe, 0.5 * (a + b)),
         fl, fr, ql, qr,
     )
+
+
+@register_flux("acoustic")
+def acoustic(eq, ql, qr, axis):
+    """The acoustic (traction-velocity) Godunov flux of the granular model (``Hyperelastic.acoustic_flux``)."""
+    return eq.acoustic_flux(ql, qr, axis)
