@@ -221,6 +221,8 @@ def test_preparation_keys_are_validated():
         Simulation.from_case("examples/shear_band_2d.toml", ["relaxation.loose_friction=0.5"])
     with pytest.raises(CaseError, match="relaxation.loose_friction = -1"):
         Simulation.from_case("examples/pile_stability_2d.toml", ["relaxation.loose_friction=-1"])
+    with pytest.raises(CaseError, match="relaxation.loose_support = true: needs material.model = 'granular' and gravity"):
+        Simulation.from_case("examples/shear_band_2d.toml", ["relaxation.loose_support=true"])
 
 
 def _pile_material():
@@ -265,6 +267,49 @@ def test_infinite_slope_below_the_direct_shear_friction_angle_holds():
 
     case, _ = _pile_material()
     assert _slope_speed(inclined_layer(case, 10.0, end=1.0, outputs=2)) < 1e-3
+
+
+ACOUSTIC = ['numerics.flux="acoustic"']
+PREPARED = ACOUSTIC + ["preparation.damping_time=0.02", "preparation.until=0.5"]
+
+
+def test_infinite_slope_holds_with_the_acoustic_flux_and_no_dissipation():
+    """With ``numerics.flux = "acoustic"`` and nothing else (no relaxation, no damping) the default 10 degree
+    slope holds: released at once, the layer rings elastically about rest (the mean velocity of the grains
+    in contact swings between +-0.044 m/s and decays; Rusanov's slides at 0.45 m/s) and its shear stress,
+    averaged over the ringing, balances the weight: ``tau/sigma_yy = tan 10`` (measured 0.178)."""
+    from hertzflow.analysis.slope import history, inclined_layer
+
+    case, _ = _pile_material()
+    ds = inclined_layer(case, 10.0, ACOUSTIC, end=1.0, outputs=20)
+    rho, ux = ds.density.values, ds.velocity_x.values
+    dense = ds.volume_fraction.values > 0.59
+    mean = (rho * ux * dense).sum((1, 2)) / (rho * dense).sum((1, 2))
+    assert np.abs(mean).max() < 0.06 and abs(np.mean(mean[10:])) < 5e-3  # swings about zero, no drift
+    assert np.abs(mean[-6:]).max() < 0.7 * np.abs(mean[:6]).max()  # and the ringing decays
+    h = history(ds, 4)
+    np.testing.assert_allclose(np.mean(h["ratio"][-10:]), np.tan(np.radians(10.0)), rtol=0.05)
+    assert abs(h["anisotropy"][-1] - 1.0) < 0.01  # Rusanov: 1.26
+
+
+@pytest.mark.parametrize("theta", [30.0, 40.0])
+def test_infinite_slope_stands_below_the_direct_shear_angle_and_slides_above(theta):
+    """The acoustic flux and a dynamic-relaxation preparation (momentum drag 0.02 s until 0.5 s, then free):
+    at 30 degrees, below the direct-shear friction angle of the energy (34.6), the layer stands after the
+    release with ``tau/sigma_yy = tan 30`` (measured: 0.577, grains below 2e-3 m/s); at 40 degrees the
+    stress ratio climbs to the peak (0.69) during the preparation, the layer fails and slides (2 m/s at
+    1.5 s).  Rusanov with the same preparation slides at 30 degrees (3.4 m/s)."""
+    from hertzflow.analysis.slope import history, inclined_layer
+
+    case, _ = _pile_material()
+    ds = inclined_layer(case, theta, PREPARED, end=1.5, outputs=15)
+    after = ds.sel(time=slice(1.0, None))
+    speed = float(np.abs(after["velocity_x"].values[:, :, :9]).max())  # rows 0-8 of the 12 in the layer
+    if theta < 34.6:
+        assert speed < 5e-3
+        np.testing.assert_allclose(history(ds, 4)["ratio"][-5:], np.tan(np.radians(theta)), rtol=0.02)
+    else:
+        assert float(np.abs(ds["velocity_x"].isel(time=-1).values).max()) > 1.0
 
 
 def test_infinite_slope_bulk_comes_to_rest_with_loose_grain_relaxation():
@@ -338,6 +383,31 @@ def test_loose_friction_is_coulomb_and_conserves_momentum():
     u = out[1, 0] / out[0, 0]
     np.testing.assert_allclose(u[1], u[0], rtol=1e-12)
     np.testing.assert_allclose(out[1, 0].sum(), np.asarray(q)[1, 0].sum(), rtol=1e-12)
+
+
+def test_loose_support_stops_the_approach_and_conserves_momentum():
+    """``relaxation.loose_support``: a loose cell falling onto grains below (or onto a no-slip floor) takes the
+    velocity of what it rests on along gravity (a reduced-mass impulse, handed to the cell below: momentum
+    conserved); a loose cell moving away from its support, or above a dilute cell, is left alone."""
+    import dataclasses
+
+    from hertzflow.numerics.step import loose_friction
+
+    eq, scheme, q = _friction_column(0.0, True, [0.5, 0.62, 0.5, 0.5, 0.1, 0.05], [0.0] * 6)
+    scheme = dataclasses.replace(scheme, loose_support=True)
+    q = np.asarray(q).copy()
+    v = np.array([-0.3, -0.1, -0.5, 0.4, -1.0, -2.0])  # vertical velocities, bottom first
+    q[2] = q[0] * v
+    out = np.asarray(loose_friction(scheme, eq, jnp.asarray(q), 1e-3))
+    u = out[2, 0] / out[0, 0]
+    # 0: loose on the floor, falling: stopped.  1: in contact.  2: loose, falling onto 1: both move together
+    # (and 1 gets its momentum).  3: loose, rising off 2: free.  4: loose on 3, falling: joins it.  5: on 4
+    # (alpha 0.1 < alpha_c0/2): free flight.
+    m = q[0, 0]
+    pair = lambda i, j: (m[i] * v[i] + m[j] * v[j]) / (m[i] + m[j])  # noqa: E731
+    np.testing.assert_allclose(u, [0.0, pair(1, 2), pair(1, 2), pair(3, 4), pair(3, 4), v[5]], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(out[2, 0, 1:].sum(), q[2, 0, 1:].sum(), rtol=1e-12)  # the floor took cell 0's
+    np.testing.assert_array_equal(out[1], q[1])  # nothing along the floor: no friction asked
 
 
 def test_loose_friction_on_a_noslip_floor():

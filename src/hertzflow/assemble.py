@@ -83,16 +83,18 @@ def well_balanced_axes(cfg: C.CaseConfig) -> tuple:
 
 
 def _friction(cfg: C.CaseConfig) -> dict:
-    """``relaxation.loose_friction``: its coefficient, the gravity axis and side, and whether that side's
+    """``relaxation.loose_friction`` and ``loose_support``: the coefficient, the gravity axis and side, and whether that side's
     boundary is a no-slip floor."""
     mu = float(cfg.relaxation.loose_friction)
+    support = bool(cfg.relaxation.loose_support)
     g = list(cfg.physics.gravity)
-    if mu <= 0 or not any(g):
+    if (mu <= 0 and not support) or not any(g):
         return {}
     a = int(np.argmax(np.abs(g)))
     side = -1 if g[a] < 0 else 1
     face = getattr(cfg.boundary, f"{'xyz'[a]}_{'lower' if side < 0 else 'upper'}")
-    return dict(loose_friction=mu, friction_axis=a, friction_side=side, friction_floor=face.type == "noslip")
+    return dict(loose_friction=mu, loose_support=support, friction_axis=a, friction_side=side,
+                friction_floor=face.type == "noslip")
 
 
 def build_scheme(cfg: C.CaseConfig, devices: int = 1) -> Scheme:

@@ -203,6 +203,11 @@ class RelaxationConfig(_Strict):
         0.0, description="Coulomb friction coefficient of loose grains (out of contact) on the grains below them "
         "(along gravity) and on a no-slip floor: a closure for partly filled surface cells (0: off)"
     )
+    loose_support: bool = Field(
+        False, description="loose grains (out of contact) resting on grains or on a no-slip floor below them are "
+        "held: their approach velocity is stopped and its momentum handed to the cell below (unilateral contact, "
+        "momentum conserved), so that partly filled surface cells rest instead of raining into the grains"
+    )
 
 
 class PreparationConfig(_Strict):
@@ -597,6 +602,8 @@ class CaseConfig(_Strict):
         if r.loose_friction > 0 and not (isinstance(self.material, GranularMaterialConfig) and any(self.physics.gravity)):
             raise ValueError(f"relaxation.loose_friction = {r.loose_friction}: needs material.model = 'granular' "
                              "and gravity")
+        if r.loose_support and not (isinstance(self.material, GranularMaterialConfig) and any(self.physics.gravity)):
+            raise ValueError("relaxation.loose_support = true: needs material.model = 'granular' and gravity")
         if (r.model != "none" or r.loose_grains) and not isinstance(self.material, GranularMaterialConfig):
             raise ValueError(f"relaxation.model = '{r.model}': relaxes the distortion, needs material.model = 'granular'")
         if r.yield_strain is not None and r.model != "yield":

@@ -47,6 +47,8 @@ class Scheme:
     #: along the gravity axis ``friction_axis`` (``friction_side`` -1: gravity towards its lower end),
     #: and on that end's wall when ``friction_floor`` (a no-slip floor)
     loose_friction: float = 0.0
+    #: loose grains resting on grains (or the floor) below are held there (``relaxation.loose_support``)
+    loose_support: bool = False
     friction_axis: int = 0
     friction_side: int = -1
     friction_floor: bool = False
@@ -294,7 +296,7 @@ def step(scheme, eq, faces, q, t, dt, dx):
         q_new = q_new + dt * gravity_source(scheme, eq, q_half, face_kinds(faces), dx)
     if hasattr(eq, "relax"):
         q_new = eq.relax(q_new, dt)
-    if scheme.loose_friction > 0.0:
+    if scheme.loose_friction > 0.0 or scheme.loose_support:
         q_new = loose_friction(scheme, eq, q_new, dt)
     if scheme.damping_time > 0.0:  # exact decay of the momentum, during the preparation only
         keep = jnp.where(t < scheme.damping_until, jnp.exp(-dt / scheme.damping_time), 1.0).astype(q.dtype)
@@ -332,9 +334,17 @@ def loose_friction(scheme, eq, q, dt):
     on = loose & ((has & dense) | floor)
     tang = [b for b in range(d) if b != a]
     safe_b = jnp.where(rho_b > 0.0, rho_b, 1.0)
+    reduced = jnp.where(has, rho * rho_b / jnp.maximum(rho + rho_b, 1e-300), rho)  # the floor: infinite mass
+    out = q
+    if scheme.loose_support:  # unilateral contact: the approach along gravity is stopped (reduced-mass impulse)
+        rel = q[1 + a] / safe - jnp.where(has, qb[1 + a] / safe_b, 0.0)
+        p = jnp.where(on & (rel * side > 0.0), reduced * rel, 0.0)
+        out = out.at[1 + a].add(_neighbour(p, a, -side) - p)
+    if scheme.loose_friction <= 0.0:
+        return out
+    q = out
     du = [q[1 + b] / safe - jnp.where(has, qb[1 + b] / safe_b, 0.0) for b in tang]
     speed = jnp.sqrt(sum(x * x for x in du))
-    reduced = jnp.where(has, rho * rho_b / jnp.maximum(rho + rho_b, 1e-300), rho)  # the floor: infinite mass
     impulse = jnp.minimum(scheme.loose_friction * rho * jnp.abs(eq.gravity[a]) * dt, speed * reduced)
     per = jnp.where(on & (speed > 0.0), impulse / jnp.where(speed > 0.0, speed, 1.0), 0.0)
     out = q
