@@ -47,6 +47,7 @@ def main():
     print((FIG / "tables.md").read_text())
     layer_at_rest(FIG / "layer_at_rest.png")
     slope(FIG / "slope_10deg.png")
+    slope_angles(FIG / "slope_angles.png")
     deposits()
 
 
@@ -83,6 +84,7 @@ SLOPE_RUNS = {  # name: overrides of the pile material's case (docs/piles.md, th
     "Godunov (first order)": ['numerics.reconstruction="godunov"'],
     "yield relaxation": ['relaxation.model="yield"'],
     "loose-grain relaxation": ["relaxation.loose_grains=true"],
+    "acoustic flux": ['numerics.flux="acoustic"'],
 }
 
 
@@ -111,6 +113,27 @@ def slope(path, theta=10.0, row=3):
               f"tau/sigma_yy {h['ratio'][-1]:.3f} (max {np.nanmax(h['ratio']):.3f}), "
               f"sigma_xx/sigma_yy {h['lateral'][-1]:.3f}, shear {h['shear'][-1]:.4f}, "
               f"volume error {h['volume_error'][-1]:+.4f}")
+
+
+def slope_angles(path, angles=(10, 20, 25, 30, 33, 36, 40)):
+    """Stand or slide against the slope angle, acoustic flux and Rusanov, both prepared by dynamic
+    relaxation; prints the records quoted in docs/piles.md."""
+    import tomllib
+
+    from hertzflow.analysis import slope as S
+    from hertzflow.analysis.hyperbolicity import direct_shear_peak
+    from hertzflow.simulation import Simulation
+
+    case = tomllib.loads((ROOT / "examples" / "pile_stability_2d.toml").read_text())
+    mat = Simulation.from_case({k: v for k, v in case.items() if k not in ("study", "piles")}).eq.material
+    sweeps = {name: S.angle_sweep(case, angles, over) for name, over in
+              (("acoustic flux", ['numerics.flux="acoustic"']), ("Rusanov", []))}
+    peak = float(np.degrees(np.arctan(direct_shear_peak(mat)[0])))
+    S.angle_figure(sweeps, peak, path)
+    for name, recs in sweeps.items():
+        for r in recs:
+            print(f"{name}: {r['theta']:4.0f} deg: bulk {r['bulk_speed']:.2e} m/s, max {r['max_speed']:.3f} m/s, "
+                  f"tau/sigma_yy {r['ratio']:.3f} (tan {np.tan(np.radians(r['theta'])):.3f})")
 
 
 def deposits():

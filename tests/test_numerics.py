@@ -24,7 +24,7 @@ def _states(eq, n=64, seed=0):
 
 @pytest.mark.parametrize("energy", ["barotropic", "full"])
 @pytest.mark.parametrize("dim", [1, 2, 3])
-@pytest.mark.parametrize("name", sorted(FLUXES))
+@pytest.mark.parametrize("name", sorted(set(FLUXES) - {"acoustic"}))  # acoustic: granular only (test_hyperelastic)
 def test_flux_consistency(name, dim, energy):
     eq = CompactionEuler(material=HERTZ, gravity=(0.0,) * dim, dim=dim, energy=energy)
     q = _states(eq)

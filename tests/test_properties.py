@@ -1,4 +1,5 @@
 """Property-based tests (hypothesis) of the physics kernels and of input validation."""
+import jax
 import jax.numpy as jnp
 import numpy as np
 from hypothesis import given, settings
@@ -44,7 +45,8 @@ def test_loose_grains_are_exactly_energy_free(alpha):
 
 
 @SETTINGS
-@given(st.sampled_from(sorted(FLUXES)), st.sampled_from(["barotropic", "full"]), alphas, speeds, thermal, alphas, speeds, thermal)
+@given(st.sampled_from(sorted(set(FLUXES) - {"acoustic"})), st.sampled_from(["barotropic", "full"]), alphas, speeds, thermal,
+       alphas, speeds, thermal)
 def test_numerical_flux_consistency_and_mirror_symmetry(name, energy, a1, u1, p1, a2, u2, p2):
     eq = EQ[energy]
     ql, qr = _state(eq, a1, u1, p1), _state(eq, a2, u2, p2)
@@ -54,6 +56,41 @@ def test_numerical_flux_consistency_and_mirror_symmetry(name, energy, a1, u1, p1
     # reflecting x -> -x swaps the sides and flips momentum and the mass/energy fluxes
     f_ref = f(eq, mirror * qr, mirror * ql, 0)
     np.testing.assert_allclose(f_ref, -mirror * f(eq, ql, qr, 0), rtol=1e-11, atol=1e-6)
+
+
+def _granular_state(eq, alpha, u, v, shear):
+    A = (alpha / 0.6) ** 0.5 * np.array([[1.0, shear], [0.3 * shear, 1.0 - 0.5 * shear]])
+    rho = 2700.0 * alpha
+    return jnp.asarray(np.concatenate([[rho, rho * u, rho * v], A.ravel()]))[:, None]
+
+
+shears = st.floats(-0.12, 0.12)
+_JIT = {}
+
+
+def _jitted(name):
+    """The flux ``name`` along x, compiled once (eager calls would dominate the test's time)."""
+    if name not in _JIT:
+        _JIT[name] = jax.jit(lambda eq, ql, qr: FLUXES[name](eq, ql, qr, 0))
+    return lambda eq, ql, qr, axis: _JIT[name](eq, ql, qr)
+
+
+@SETTINGS
+@given(st.sampled_from(sorted(FLUXES)), alphas, speeds, speeds, shears, alphas, speeds, speeds, shears)
+def test_granular_flux_consistency_and_mirror_symmetry(name, a1, u1, v1, g1, a2, u2, v2, g2):
+    """Every flux of the granular model, on sheared 2D states in and out of contact: ``F(q, q)`` is the
+    exact flux, and reflecting ``x -> -x`` (``Hyperelastic.mirror``) swaps the sides and flips the flux."""
+    from hertzflow.equations.hyperelastic import Hyperelastic
+    from hertzflow.materials.granular import GranularMaterial
+
+    eq = Hyperelastic(material=GranularMaterial.from_grains(2700.0, 0.05, 5e10, 0.25, 0.6, threshold_drop=0.04,
+                                                            shear_scale=0.1), gravity=(0.0, 0.0), dim=2)
+    ql, qr = _granular_state(eq, a1, 0.1 * u1, 0.1 * v1, g1), _granular_state(eq, a2, 0.1 * u2, 0.1 * v2, g2)
+    f = _jitted(name)
+    scale = float(np.abs(eq.flux(ql, 0)).max() + np.abs(eq.flux(qr, 0)).max())
+    np.testing.assert_allclose(f(eq, ql, ql, 0), eq.flux(ql, 0), rtol=1e-11, atol=1e-12 * scale)
+    flip = eq.mirror(jnp.ones((eq.nvar, 1)), 0)
+    np.testing.assert_allclose(f(eq, flip * qr, flip * ql, 0), -flip * f(eq, ql, qr, 0), rtol=1e-10, atol=1e-11 * scale)
 
 
 KEYS = {

@@ -84,3 +84,46 @@ def figure(material, runs: dict, theta: float, row: int, path):
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def angle_sweep(case: dict, angles, overrides=(), end=1.5, release=0.5, rows=9, row=4) -> list[dict]:
+    """Stand or slide: the slope of ``case`` at each of ``angles`` (degrees), prepared by dynamic relaxation
+    (a momentum drag of 0.02 s until ``release``) and then free until ``end``.  Per angle: the largest
+    speed of the bottom ``rows`` rows from ``release + 0.5 s`` on (``bulk_speed``), the largest speed
+    anywhere at the end (``max_speed``: the surface rows included), and the mean stress ratio
+    ``tau/sigma_yy`` at ``row`` over the last five snapshots (``tan theta`` where the slope stands)."""
+    out = []
+    prep = ["preparation.damping_time=0.02", f"preparation.until={release}"]
+    for theta in angles:
+        ds = inclined_layer(case, float(theta), list(overrides) + prep, end=end, outputs=int(round(end / 0.1)))
+        after = ds.sel(time=slice(release + 0.5, None))["velocity_x"].values
+        out.append(dict(theta=float(theta), bulk_speed=float(np.abs(after[:, :, :rows]).max()),
+                        max_speed=float(np.abs(ds["velocity_x"].isel(time=-1).values).max()),
+                        ratio=float(np.mean(history(ds, row)["ratio"][-5:]))))
+    return out
+
+
+def angle_figure(sweeps: dict, friction_angle: float, path):
+    """Bulk speed after the release and stress ratio against the slope angle, per scheme (``sweeps``:
+    name -> ``angle_sweep`` records), with the direct-shear friction angle of the energy."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    for name, recs in sweeps.items():
+        th = np.array([r["theta"] for r in recs])
+        ax[0].semilogy(th, np.maximum([r["bulk_speed"] for r in recs], 1e-6), "o-", label=name)
+        ax[1].plot(th, [r["ratio"] for r in recs], "o", label=name)
+    t = np.linspace(0.0, max(r["theta"] for recs in sweeps.values() for r in recs), 100)
+    ax[1].plot(t, np.tan(np.radians(t)), "k:", label=r"$\tan\theta$ (equilibrium)")
+    for a in ax:
+        a.axvline(friction_angle, color="r", lw=0.8, ls="--", label=f"direct-shear angle {friction_angle:.1f} deg")
+    ax[0].set(xlabel="slope angle [deg]", ylabel="largest bulk speed after release [m/s]", title="stand or slide")
+    ax[1].set(xlabel="slope angle [deg]", ylabel=r"$\tau/\sigma_{yy}$ at the 5th row", title="stress ratio")
+    ax[0].legend(fontsize=8)
+    ax[1].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
