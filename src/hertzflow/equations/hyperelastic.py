@@ -316,8 +316,11 @@ class Hyperelastic:
     def acoustic_flux(self, ql, qr, axis: int):
         """Godunov-type flux from the acoustic (traction-velocity) Riemann problem of each face.
 
-        Impedances ``Z = rho (c + |u_n|)`` (``c``: the fastest acoustic speed along ``axis``)
-        give the face velocity and traction (Godunov's acoustic solver for solids: e.g.
+        Impedances ``Z_k = rho_k (max(c_L, c_R) + |u_nR - u_nL|)`` (``c``: each side's fastest
+        acoustic speed along ``axis``; the faster one, so that loose grains about to be compacted
+        resist a shock as a packing does: with each side's own, the 1D Riemann error at 800 cells
+        is 8.4e-4 against 5.5e-4, docs/hyperelastic.md) give the face velocity and traction
+        (Godunov's acoustic solver for solids: e.g.
         Miller & Colella, J. Comput. Phys. 167 (2001); Toro 2009, sec. 9.3 for the scalar
         case), from the tractions ``t_i = sigma_{i,axis}``:
 

@@ -316,7 +316,12 @@ def loose_friction(scheme, eq, q, dt):
     ``min(mu rho |g_n| dt, |du| rho rho_b/(rho + rho_b))`` against ``du``, and the cell below gets
     its opposite (momentum is conserved; a no-slip floor takes the impulse of the bottom row).
     A sub-cell closure for the surface: grains at a free surface are held by their weight's
-    friction, which a partly filled cell out of contact cannot carry (docs/piles.md)."""
+    friction, which a partly filled cell out of contact cannot carry (docs/piles.md).
+
+    With ``scheme.loose_support`` (``relaxation.loose_support``) the normal part of that contact comes
+    first: a loose cell approaching its support along gravity takes its velocity (the reduced-mass
+    impulse ``reduced * du_n`` goes to the cell below, or into a no-slip floor); one moving away is left
+    free.  With ``loose_friction = 0`` only the support acts."""
     d, a, side = eq.dim, scheme.friction_axis, scheme.friction_side
     mat = eq.material
     rho = q[0]
