@@ -96,14 +96,16 @@ def test_relaxation_leaves_rigid_rotations():
 
 @pytest.fixture(scope="module")
 def heap():
-    """A 20 degree heap on a rough floor, yield relaxation (the best-behaved variant of docs/piles.md)."""
+    """A 20 degree heap on a rough floor: the acoustic flux, yield relaxation and loose support (the
+    best-behaved variant of docs/piles.md: 0.300 -> 0.298 m in 1 s on this grid, still creeping)."""
     import tomllib
 
     from pathlib import Path
 
     case = tomllib.loads(Path("examples/pile_stability_2d.toml").read_text())
     case.pop("study"), case.pop("piles")
-    return hertzflow.run(case, ['relaxation.model="yield"', "grid.cells=[24,8]", "time.end=0.5", "time.outputs=5",
+    return hertzflow.run(case, ['numerics.flux="acoustic"', 'relaxation.model="yield"', "relaxation.loose_support=true",
+                                "grid.cells=[24,8]", "time.end=0.5", "time.outputs=5",
                                 "time.stop_kinetic_energy=0", "time.hold=0", "time.settle_window=0"])
 
 
@@ -113,12 +115,17 @@ def test_heap_run_reports_its_deposit(heap):
     assert abs(heap.attrs["vacuum_mass_added_relative"]) < 1e-6
 
 
-@pytest.mark.xfail(strict=True, reason="measured: no variant of the model stands a 20 degree heap (docs/piles.md)")
+@pytest.mark.xfail(strict=True, reason="measured: no variant of the model stands a 20 degree heap: with the acoustic "
+                   "flux its surface moves less than a cell in 0.5 s, but the grains creep at 0.02 m/s rms and the "
+                   "kinetic energy does not decay (docs/piles.md)")
 def test_heap_below_the_friction_angle_stands(heap):
-    """The issue's criterion: a pile below the angle of repose stands (its surface moves < 1 cell)."""
+    """The issue's criterion: a pile below the angle of repose stands: its surface moves < 1 cell, and it is
+    at rest (kinetic energy below 1e-6 of its peak, the settling criterion of the collapse)."""
     r0, h0 = repose.deposit(heap, 1, [0.0], 0.3, time=0)
     r1, h1 = repose.deposit(heap, 1, [0.0], 0.3, time=-1)
     assert np.max(np.abs(h1 - h0)) < 0.05  # one cell of this grid
+    ke = (heap.density * (heap.velocity_x ** 2 + heap.velocity_y ** 2)).sum(("x", "y")).values
+    assert ke[-1] < 1e-6 * ke.max()
 
 
 def test_piles_study_runs_every_variant(tmp_path):
