@@ -539,6 +539,21 @@ def test_acoustic_flux_free_surface():
     np.testing.assert_allclose(f[3], A[0, 0] * (-sxx / (2700.0 * 0.62 * c)), rtol=1e-6)  # A_xx u*
 
 
+def test_acoustic_flux_converges_on_the_1d_riemann_problem():
+    """The paper's Riemann problem (a shock into loose grains, a rarefaction into compacted ones) with the
+    granular model: the acoustic flux converges to the exact solution at first order and is as accurate as
+    Rusanov.  Measured L1 density errors at 200 / 400 cells: 1.86e-3 / 9.05e-4 (Rusanov: 2.29e-3 / 1.22e-3)."""
+    errs = {}
+    for flux, n in (("acoustic", 200), ("acoustic", 400), ("rusanov", 400)):
+        g = _granular_case(threshold_drop=0.04, shear_scale=0.1)
+        g["grid"]["cells"] = [n]
+        g["time"].update(end=0.005, outputs=1)
+        g["numerics"]["flux"] = flux
+        errs[flux, n] = run(g).attrs["l1_error_density"]
+    assert np.log2(errs["acoustic", 200] / errs["acoustic", 400]) > 0.8
+    assert errs["acoustic", 400] < errs["rusanov", 400]
+
+
 def test_2d_conservation_with_shear_dependence():
     """Mass, momentum and distortion integrals with periodic boundaries, mass with walls,
     on an oblique Riemann problem with the shear-dependent threshold on."""
