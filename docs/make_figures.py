@@ -88,17 +88,23 @@ SLOPE_RUNS = {  # name: overrides of the pile material's case (docs/piles.md, th
 }
 
 
-def slope(path, theta=10.0, row=3):
-    """The 10 degree infinite slope with the pile material: the energy's friction against what the
-    schemes do with it; prints the numbers quoted in docs/piles.md."""
+def _pile_material():
+    """The case dict of ``pile_stability_2d`` (the slope runs' material, numerics and floor) and its material."""
     import tomllib
 
-    from hertzflow.analysis import slope as S
-    from hertzflow.analysis.hyperbolicity import direct_shear_peak
     from hertzflow.simulation import Simulation
 
     case = tomllib.loads((ROOT / "examples" / "pile_stability_2d.toml").read_text())
-    mat = Simulation.from_case({k: v for k, v in case.items() if k not in ("study", "piles")}).eq.material
+    return case, Simulation.from_case({k: v for k, v in case.items() if k not in ("study", "piles")}).eq.material
+
+
+def slope(path, theta=10.0, row=3):
+    """The 10 degree infinite slope with the pile material: the energy's friction against what the
+    schemes do with it; prints the numbers quoted in docs/piles.md."""
+    from hertzflow.analysis import slope as S
+    from hertzflow.analysis.hyperbolicity import direct_shear_peak
+
+    case, mat = _pile_material()
     runs = {}
     for name, over in SLOPE_RUNS.items():
         try:
@@ -118,14 +124,10 @@ def slope(path, theta=10.0, row=3):
 def slope_angles(path, angles=(10, 20, 25, 30, 33, 36, 40)):
     """Stand or slide against the slope angle, acoustic flux and Rusanov, both prepared by dynamic
     relaxation; prints the records quoted in docs/piles.md."""
-    import tomllib
-
     from hertzflow.analysis import slope as S
     from hertzflow.analysis.hyperbolicity import direct_shear_peak
-    from hertzflow.simulation import Simulation
 
-    case = tomllib.loads((ROOT / "examples" / "pile_stability_2d.toml").read_text())
-    mat = Simulation.from_case({k: v for k, v in case.items() if k not in ("study", "piles")}).eq.material
+    case, mat = _pile_material()
     sweeps = {name: S.angle_sweep(case, angles, over) for name, over in
               (("acoustic flux", ['numerics.flux="acoustic"']), ("Rusanov", []))}
     peak = float(np.degrees(np.arctan(direct_shear_peak(mat)[0])))

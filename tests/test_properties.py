@@ -72,7 +72,7 @@ def _jitted(name):
     """The flux ``name`` along x, compiled once (eager calls would dominate the test's time)."""
     if name not in _JIT:
         _JIT[name] = jax.jit(lambda eq, ql, qr: FLUXES[name](eq, ql, qr, 0))
-    return lambda eq, ql, qr, axis: _JIT[name](eq, ql, qr)
+    return _JIT[name]
 
 
 @SETTINGS
@@ -88,9 +88,9 @@ def test_granular_flux_consistency_and_mirror_symmetry(name, a1, u1, v1, g1, a2,
     ql, qr = _granular_state(eq, a1, 0.1 * u1, 0.1 * v1, g1), _granular_state(eq, a2, 0.1 * u2, 0.1 * v2, g2)
     f = _jitted(name)
     scale = float(np.abs(eq.flux(ql, 0)).max() + np.abs(eq.flux(qr, 0)).max())
-    np.testing.assert_allclose(f(eq, ql, ql, 0), eq.flux(ql, 0), rtol=1e-11, atol=1e-12 * scale)
+    np.testing.assert_allclose(f(eq, ql, ql), eq.flux(ql, 0), rtol=1e-11, atol=1e-12 * scale)
     flip = eq.mirror(jnp.ones((eq.nvar, 1)), 0)
-    np.testing.assert_allclose(f(eq, flip * qr, flip * ql, 0), -flip * f(eq, ql, qr, 0), rtol=1e-10, atol=1e-11 * scale)
+    np.testing.assert_allclose(f(eq, flip * qr, flip * ql), -flip * f(eq, ql, qr), rtol=1e-10, atol=1e-11 * scale)
 
 
 KEYS = {

@@ -507,10 +507,9 @@ class CaseConfig(_Strict):
     @model_validator(mode="after")
     def _cross_checks(self):
         d = self.dim
-        if self.numerics.flux == "acoustic" and getattr(self.material, "model", None) != "granular":
+        if self.numerics.flux == "acoustic" and not isinstance(self.material, GranularMaterialConfig):
             raise ValueError(f"numerics.flux = 'acoustic': needs material.model = 'granular' (the traction-velocity "
-                             f"solver of the hyperelastic model), not {getattr(self.material, 'model', None)!r}; "
-                             "use 'rusanov' or 'hll'")
+                             f"solver of the hyperelastic model), not {self.material.model!r}; use 'rusanov' or 'hll'")
         if self.physics.gravity and len(self.physics.gravity) != d:
             raise ValueError(f"physics.gravity = {self.physics.gravity}: needs {d} component(s), one per axis")
         gas = isinstance(self.material, IdealGasMaterialConfig)

@@ -347,12 +347,11 @@ def loose_friction(scheme, eq, q, dt):
         out = out.at[1 + a].add(_neighbour(p, a, -side) - p)
     if scheme.loose_friction <= 0.0:
         return out
-    q = out
+    # the support changed only the momentum along gravity: the tangential velocities are those of q
     du = [q[1 + b] / safe - jnp.where(has, qb[1 + b] / safe_b, 0.0) for b in tang]
     speed = jnp.sqrt(sum(x * x for x in du))
     impulse = jnp.minimum(scheme.loose_friction * rho * jnp.abs(eq.gravity[a]) * dt, speed * reduced)
     per = jnp.where(on & (speed > 0.0), impulse / jnp.where(speed > 0.0, speed, 1.0), 0.0)
-    out = q
     for b, x in zip(tang, du):
         p = per * x  # taken from the loose cell, given to the cell below (what the cell above gives)
         out = out.at[1 + b].add(_neighbour(p, a, -side) - p)
