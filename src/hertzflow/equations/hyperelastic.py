@@ -267,6 +267,17 @@ class Hyperelastic:
         un = q[1 + axis] * thermo.specific_volume(q[0])
         return jnp.abs(un) + self.wave_speed(q, axis)
 
+    def max_speeds(self, q):
+        """``[max_speed(q, a) for a in axes]`` from one wave tensor (one derivative graph, not one per axis)."""
+        C = self.wave_tensor(q)
+        v = thermo.specific_volume(q[0])
+        out = []
+        for a in range(self.dim):
+            n = tuple(1.0 if b == a else 0.0 for b in range(self.dim))
+            rad = _eigen_bounds(self._contract(C, n))[1]
+            out.append(jnp.abs(q[1 + a] * v) + jnp.sqrt(jnp.maximum(rad, 0.0)))
+        return out
+
     def sample_directions(self):
         """Unit directions checked by ``non_hyperbolic`` (n and -n are equivalent)."""
         d = self.dim
@@ -289,11 +300,13 @@ class Hyperelastic:
         eigenvalues vanish).  ``C``: a precomputed ``wave_tensor(q)``.
         """
         C = self.wave_tensor(q) if C is None else C
-        flag = jnp.zeros(jnp.shape(q[0]), bool)
-        for n in self.sample_directions():
-            lmin, rad, cplx = _eigen_bounds(self._contract(C, n))
-            flag = flag | cplx | (lmin < -tol * rad)
-        return flag
+        d = self.dim
+        # all directions at once (one eigenvalue graph for XLA to compile, not one per direction)
+        N = jnp.asarray(np.asarray(self.sample_directions()).reshape((-1, d) + (1,) * jnp.ndim(q[0])), q.dtype)
+        M = tuple(tuple(sum(C[i][j][k][l] * (N[:, j] * N[:, l]) for j in range(d) for l in range(d))
+                        for k in range(d)) for i in range(d))
+        lmin, rad, cplx = _eigen_bounds(M)
+        return jnp.any(cplx | (lmin < -tol * rad), axis=0)
 
     # -- fluxes -----------------------------------------------------------
     def flux(self, q, axis: int):
@@ -345,17 +358,21 @@ class Hyperelastic:
             sig, _ = self.stress_from(rho, A)
             return rho, u, A, [sig[i][axis] for i in range(d)], self.wave_speed(q, axis)
 
-        rL, uL, AL, tL, cL = parts(ql)
-        rR, uR, AR, tR, cR = parts(qr)
+        from ..numerics.fluxes import paired
+
+        (rL, uL, AL, tL, cL), (rR, uR, AR, tR, cR) = paired(parts, ql, qr)
         jump = jnp.abs(uR[axis] - uL[axis])
         c = jnp.maximum(cL, cR) + jump
         ZL, ZR = rL * c, rR * c
         zs = ZL + ZR
         ok = zs > 0.0
         safe = jnp.where(ok, zs, 1.0)
-        us = [jnp.where(ok, (ZL * uL[i] + ZR * uR[i] + tR[i] - tL[i]) / safe, 0.5 * (uL[i] + uR[i])) for i in range(d)]
-        ts = [jnp.where(ok, (ZR * tL[i] + ZL * tR[i] + ZL * ZR * (uR[i] - uL[i])) / safe, 0.5 * (tL[i] + tR[i]))
-              for i in range(d)]
+        # the same formulas with the weights w = Z_L / (Z_L + Z_R) and 1 - w: products such as
+        # Z_L u_L underflow for tiny impedances and velocities, the weights do not (u* = u for q_L = q_R)
+        wL = jnp.where(ok, ZL / safe, 0.5)
+        wR = 1.0 - wL
+        us = [wL * uL[i] + wR * uR[i] + jnp.where(ok, (tR[i] - tL[i]) / safe, 0.0) for i in range(d)]
+        ts = [wR * tL[i] + wL * tR[i] + ZL * wR * (uR[i] - uL[i]) for i in range(d)]
         un = us[axis]
         left = un > 0.0
 
