@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+from jax import lax
+
 from ..registry import registrar
 
 # States are stacked arrays or tuples of per-variable arrays: combine leaf-wise.
@@ -12,20 +14,36 @@ FLUXES: dict = {}
 register_flux = registrar(FLUXES)
 
 
+def paired(fn, ql, qr):
+    """``(fn(ql), fn(qr))`` from one evaluation of ``fn`` on both states side by side.
+
+    The states (variables first) are joined along the first cell axis, so XLA compiles one copy
+    of ``fn``'s graph (a stress and its derivatives, for the granular model) instead of two: the
+    3D granular step compiles in less time, and the arithmetic is the same cell by cell.  Outputs
+    with the states' rank are split along axis 1, per-cell fields along axis 0.
+    """
+    n = ql.shape[1]
+    out = fn(jnp.concatenate([ql, qr], axis=1))
+
+    def half(k):
+        return lambda x: lax.slice_in_dim(x, k * n, (k + 1) * n, axis=1 if x.ndim == ql.ndim else 0)
+
+    return _map(half(0), out), _map(half(1), out)
+
+
 @register_flux("rusanov")
 def rusanov(eq, ql, qr, axis):
     """Local Lax-Friedrichs (Rusanov 1961; Toro 2009, sec. 10.5.1)."""
-    fl, fr = eq.flux(ql, axis), eq.flux(qr, axis)
-    s = jnp.maximum(eq.max_speed(ql, axis), eq.max_speed(qr, axis))
+    (fl, sl), (fr, sr) = paired(lambda q: (eq.flux(q, axis), eq.max_speed(q, axis)), ql, qr)
+    s = jnp.maximum(sl, sr)
     return _map(lambda a, b, l, r: 0.5 * (a + b) - 0.5 * s * (r - l), fl, fr, ql, qr)
 
 
 @register_flux("hll")
 def hll(eq, ql, qr, axis):
     """Harten-Lax-van Leer with Davis wave-speed estimates (Toro 2009, sec. 10.3)."""
-    fl, fr = eq.flux(ql, axis), eq.flux(qr, axis)
-    sl_min, sl_max = eq.signal_speeds(ql, axis)
-    sr_min, sr_max = eq.signal_speeds(qr, axis)
+    (fl, (sl_min, sl_max)), (fr, (sr_min, sr_max)) = paired(
+        lambda q: (eq.flux(q, axis), eq.signal_speeds(q, axis)), ql, qr)
     sl = jnp.minimum(jnp.minimum(sl_min, sr_min), 0.0)
     sr = jnp.maximum(jnp.maximum(sl_max, sr_max), 0.0)
     # sl <= 0 <= sr, so this one formula covers the supersonic cases too.

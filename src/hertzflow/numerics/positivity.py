@@ -332,19 +332,20 @@ def divergence(eq, q, wc, minus, plus, pred, dt, dx, face_rhs, kinds, source=Non
         grown = bad | now | _dilate(bad & now, periodic)
         return jnp.where((sweep >= MAX_SWEEPS - 1) & jnp.any(now), True, grown)
 
+    # Sweep -1 is the unlimited update (no cell flagged: with_flags(bad0) is face_rhs(em, ep)), so
+    # the loop holds the only copy of the face fluxes' graph: XLA compiles it once, not twice.
+    bad0 = jnp.zeros(q.shape[1:], bool)
+
     def cond(s):
         bad, _, _, q_new, sweep = s
-        return jnp.any(next_flags(bad, q_new, sweep) & ~bad)
+        return (sweep < 0) | jnp.any(next_flags(bad, q_new, sweep) & ~bad)
 
     def body(s):
         bad, _, _, q_new, sweep = s
-        bad = next_flags(bad, q_new, sweep)
+        bad = jnp.where(sweep < 0, bad0, next_flags(bad, q_new, sweep))
         return (bad,) + with_flags(bad) + (sweep + 1,)
 
-    bad0 = jnp.zeros(q.shape[1:], bool)
-    rhs = face_rhs(em, ep)
-    q_new, qh = update(rhs, first0, qh0)
-    init = (bad0, rhs, qh, q_new, jnp.asarray(0, jnp.int32))
+    init = (bad0, jnp.zeros_like(q), qh0, q, jnp.asarray(-1, jnp.int32))
     _, rhs, qh, q_new, _ = jax.lax.while_loop(cond, body, init)
     # Vacuum: a density below ``tiny`` (underflow ahead) or negative by round-off
     # (a flux difference of dense neighbours) is replaced by a scaled copy of the

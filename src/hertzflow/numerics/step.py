@@ -19,7 +19,7 @@ from ..grid import GHOSTS
 from .boundaries import pad
 from . import positivity as _positivity
 from . import well_balanced as _wb
-from .fluxes import FLUXES
+from .fluxes import FLUXES, paired
 from .reconstruction import LIMITERS
 
 
@@ -198,7 +198,8 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
         plus.append(eq.to_conserved(hi_w))
     pred = 0.0
     for a in range(dim):
-        pred = pred - (0.5 * dt / dx[a]) * (eq.flux(plus[a], a) - eq.flux(minus[a], a))
+        f_plus, f_minus = paired(lambda q: eq.flux(q, a), plus[a], minus[a])
+        pred = pred - (0.5 * dt / dx[a]) * (f_plus - f_minus)
     if eq.gravity_on:
         qc = eq.to_conserved(wc)
         if wb:
@@ -381,8 +382,9 @@ def vacuum(scheme, eq, q):
 def stable_dt(scheme, eq, q, dx):
     """CFL step for the unsplit scheme: ``cfl / sum_a (max|s_a| / dx_a + sqrt(|g_a| / 2 dx_a))``."""
     rate = 0.0
+    speeds = eq.max_speeds(q) if hasattr(eq, "max_speeds") else [eq.max_speed(q, a) for a in range(eq.dim)]
     for a in range(eq.dim):
-        rate = rate + jnp.max(eq.max_speed(q, a)) / dx[a]
+        rate = rate + jnp.max(speeds[a]) / dx[a]
         if eq.gravity_on:  # a grain at rest falls one cell in sqrt(2 dx / g): pressureless gas at rest
             rate = rate + jnp.sqrt(jnp.abs(eq.gravity[a]) / (2.0 * dx[a]))
     return scheme.cfl / rate, rate
