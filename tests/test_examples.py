@@ -17,7 +17,9 @@ EXAMPLES = HERE.parent / "examples"
 COARSE = {"riemann_1d": [500], "sod": [200], "simple_wave_1d": [100], "shear_band_2d": [100, 4],
           # a list: grid.cells; a dict: overrides.  The track cases: a short time (tests/test_ballast.py
           # checks their physics); the 3D one a 2 m x 0.4 m x 0.6 m piece with two sleepers at 5 cm cells
-          "ballast_track_2d": {"grid.cells": [66, 8], "time.end": 0.03, "time.outputs": 3},
+          # (to 0.01 s: at 0.03 s the rattling surface cells make the fingerprint chaotic, a 1e-13
+          # relative change of gravity moving the extreme stresses by 43 % of their scale)
+          "ballast_track_2d": {"grid.cells": [66, 8], "time.end": 0.01, "time.outputs": 3},
           # (2 ms of the first pulse, no probes: compiling the 3D output fields for the probe samples would
           # take another 25 s here)
           "ballast_track_3d": {"grid.upper": [2.0, 0.4, 0.6], "grid.cells": [40, 8, 12], "time.end": 0.002,
@@ -29,6 +31,23 @@ COARSE.update({
     "column_collapse_2d": {"grid.cells": [24, 10], "time.end": 0.2, "time.outputs": 2},
     "column_collapse_3d": {"grid.cells": [12, 5, 12], "time.end": 0.1, "time.outputs": 2},
 })
+
+# Fingerprints that amplify round-off: a 1e-13 relative change of gravity moves their numbers by up to
+# (measured, 2026-12-17) 2.4e-5 (ballast_track_2d), 3.1e-4 (column_collapse_2d) and 2.1e-3
+# (column_collapse_3d) of the scale of the field (the largest |mean|, |min|, |max| of it).  Other CPUs
+# round differently (FMA, vector widths: the ballast fingerprint of one VM failed on another at 1e-6), at
+# about 1e-16, so these compare each number within a tenth of that response times the field's scale.
+ROUND_OFF = {"ballast_track_2d": 2.4e-6, "column_collapse_2d": 3.1e-5, "column_collapse_3d": 2.1e-4}
+
+
+def _scales(norms):
+    """Per field, the largest magnitude of its fingerprint numbers."""
+    out = {}
+    for k, v in norms.items():
+        field = k.rsplit("_", 1)[0]
+        out[field] = max(out.get(field, 0.0), abs(v))
+    return out
+
 
 def _run(name, tmp):
     from hertzflow.simulation import run
@@ -65,8 +84,10 @@ def test_example_matches_stored_norms(name, tmp_path):
     ds = _run(name, tmp_path)
     got = _norms(ds)
     assert set(got) == set(ref)
+    scale = _scales(ref)
     for k in ref:
-        assert got[k] == pytest.approx(ref[k], rel=1e-6, abs=1e-9 * max(1.0, abs(ref[k]))), k
+        tol = max(1e-9 * max(1.0, abs(ref[k])), ROUND_OFF.get(name, 0.0) * scale[k.rsplit("_", 1)[0]])
+        assert got[k] == pytest.approx(ref[k], rel=1e-6, abs=tol), k
     assert (tmp_path / f"{name}.nc").exists() and (tmp_path / f"{name}.png").exists()
 
 
