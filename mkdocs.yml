@@ -43,6 +43,7 @@ nav:
       - ballast_track_3d: examples/ballast_track_3d.md
       - column_collapse_2d: examples/column_collapse_2d.md
       - column_collapse_3d: examples/column_collapse_3d.md
+      - column_collapse_ballast_2d: examples/column_collapse_ballast_2d.md
       - pile_stability_2d: examples/pile_stability_2d.md
       - repose_study_2d: examples/repose_study_2d.md
       - riemann_1d: examples/riemann_1d.md

@@ -29,6 +29,7 @@ COARSE = {"riemann_1d": [500], "sod": [200], "simple_wave_1d": [100], "shear_ban
 # deposits: a short, coarse collapse (tests/test_piles.py checks their physics and measurements)
 COARSE.update({
     "column_collapse_2d": {"grid.cells": [24, 10], "time.end": 0.2, "time.outputs": 2},
+    "column_collapse_ballast_2d": {"grid.cells": [24, 10], "time.end": 0.2, "time.outputs": 2},
     "column_collapse_3d": {"grid.cells": [12, 5, 12], "time.end": 0.1, "time.outputs": 2},
 })
 

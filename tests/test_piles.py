@@ -453,3 +453,31 @@ def test_infinite_slope_on_a_coulomb_floor(mu):
         coulomb = 9.81 * (np.sin(np.radians(10.0)) - mu * np.cos(np.radians(10.0)))
         np.testing.assert_allclose(accel, coulomb, rtol=0.07)
         assert floor[-1] > 0.4
+
+
+
+def _late_flanks(ds, after):
+    """Flank angles of the snapshots at ``t >= after`` (the issue's fit, level alpha_c0 / 2)."""
+    level = 0.5 * float(ds.attrs["critical_volume_fraction"])
+    return np.array([repose.angle_of_repose(*repose.deposit(ds, 1, [0.0], level, time=k)).angle
+                     for k in np.flatnonzero(ds.time.values >= after)])
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="measured: the flank is at 36.9 degrees at 3 s but swings between 27.6 and "
+                   "36.9 over the last second (mean 30.4): the deposit does not settle (docs/piles.md)")
+def test_ballast_parameter_set_gives_a_flank_of_35_to_45_degrees(tmp_path):
+    """The candidate ballast set (examples/column_collapse_ballast_2d.toml, full size, 3 s; 10-18 min
+    here, direct-shear angle 39.5 degrees): the deposit's flank, every snapshot of the last second, lies
+    in the 35-45 degree range of railway ballast."""
+    from conftest import EXAMPLES
+    from hertzflow.analysis.hyperbolicity import direct_shear_peak
+    from hertzflow.simulation import run
+
+    sim = Simulation.from_case(EXAMPLES / "column_collapse_ballast_2d.toml")
+    ratio, _ = direct_shear_peak(sim.eq.material)
+    assert np.degrees(np.arctan(ratio)) == pytest.approx(39.5, abs=0.1)
+    ds = run(EXAMPLES / "column_collapse_ballast_2d.toml", output=tmp_path)
+    assert ds.attrs["status"] == "completed"
+    flanks = _late_flanks(ds, ds.time.values[-1] - 1.0)
+    assert np.all((flanks >= 35.0) & (flanks <= 45.0)), flanks
