@@ -55,6 +55,7 @@ import numpy as np
 
 from ..materials import thermo
 from ..materials.granular import determinant, shear_strain_squared
+from ..numerics.fluxes import paired
 from ..pytree import pytree_dataclass, static
 from .base import register_equations
 
@@ -357,8 +358,6 @@ class Hyperelastic:
             A = self.distortion(q)
             sig, _ = self.stress_from(rho, A)
             return rho, u, A, [sig[i][axis] for i in range(d)], self.wave_speed(q, axis)
-
-        from ..numerics.fluxes import paired
 
         (rL, uL, AL, tL, cL), (rR, uR, AR, tR, cR) = paired(parts, ql, qr)
         jump = jnp.abs(uR[axis] - uL[axis])
