@@ -455,7 +455,6 @@ def test_infinite_slope_on_a_coulomb_floor(mu):
         assert floor[-1] > 0.4
 
 
-
 def _late_flanks(ds, after):
     """Flank angles of the snapshots at ``t >= after`` (the issue's fit, level alpha_c0 / 2)."""
     level = 0.5 * float(ds.attrs["critical_volume_fraction"])

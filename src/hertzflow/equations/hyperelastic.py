@@ -253,10 +253,12 @@ class Hyperelastic:
         M = self.acoustic_matrix(q, n)
         return _eigen_bounds(M)
 
-    def wave_speed(self, q, axis: int):
-        """Fastest acoustic speed along ``axis``: ``sqrt(spectral radius of M(e_axis))``."""
+    def wave_speed(self, q, axis: int, C=None):
+        """Fastest acoustic speed along ``axis``: ``sqrt(spectral radius of M(e_axis))``.
+        ``C``: a precomputed ``wave_tensor(q)`` (else only its ``l = axis`` part is computed)."""
         n = tuple(1.0 if a == axis else 0.0 for a in range(self.dim))
-        _, rad, _ = self.acoustic_eigen_bounds(q, n)
+        C = self.wave_tensor(q, (axis,)) if C is None else C
+        _, rad, _ = _eigen_bounds(self._contract(C, n))
         return jnp.sqrt(jnp.maximum(rad, 0.0))
 
     def signal_speeds(self, q, axis: int):
@@ -264,20 +266,14 @@ class Hyperelastic:
         c = self.wave_speed(q, axis)
         return un - c, un + c
 
-    def max_speed(self, q, axis: int):
+    def max_speed(self, q, axis: int, C=None):
         un = q[1 + axis] * thermo.specific_volume(q[0])
-        return jnp.abs(un) + self.wave_speed(q, axis)
+        return jnp.abs(un) + self.wave_speed(q, axis, C)
 
     def max_speeds(self, q):
         """``[max_speed(q, a) for a in axes]`` from one wave tensor (one derivative graph, not one per axis)."""
         C = self.wave_tensor(q)
-        v = thermo.specific_volume(q[0])
-        out = []
-        for a in range(self.dim):
-            n = tuple(1.0 if b == a else 0.0 for b in range(self.dim))
-            rad = _eigen_bounds(self._contract(C, n))[1]
-            out.append(jnp.abs(q[1 + a] * v) + jnp.sqrt(jnp.maximum(rad, 0.0)))
-        return out
+        return [self.max_speed(q, a, C) for a in range(self.dim)]
 
     def sample_directions(self):
         """Unit directions checked by ``non_hyperbolic`` (n and -n are equivalent)."""
@@ -537,11 +533,7 @@ class Hyperelastic:
         out["pressure"] = p
         out["volume_fraction"] = self.material.volume_fraction(rho)
         C = self.wave_tensor(q)
-        speeds = []
-        for a in range(d):
-            n = tuple(1.0 if b == a else 0.0 for b in range(d))
-            speeds.append(jnp.sqrt(jnp.maximum(_eigen_bounds(self._contract(C, n))[1], 0.0)))
-        out["sound_speed"] = jnp.max(jnp.stack(speeds), axis=0)
+        out["sound_speed"] = jnp.max(jnp.stack([self.wave_speed(q, a, C) for a in range(d)]), axis=0)
         out["distortion_volume_error"] = self.reference_density * determinant(A) * v - 1.0
         if d > 1:
             g2 = shear_strain_squared(A)
