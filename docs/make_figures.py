@@ -48,6 +48,7 @@ def main():
     layer_at_rest(FIG / "layer_at_rest.png")
     slope(FIG / "slope_10deg.png")
     slope_angles(FIG / "slope_angles.png")
+    heap_gravity_ramp(FIG / "heap_gravity_ramp.png")
     deposits()
 
 
@@ -136,6 +137,72 @@ def slope_angles(path, angles=(10, 20, 25, 30, 33, 36, 40)):
         for r in recs:
             print(f"{name}: {r['theta']:4.0f} deg: bulk {r['bulk_speed']:.2e} m/s, max {r['max_speed']:.3f} m/s, "
                   f"tau/sigma_yy {r['ratio']:.3f} (tan {np.tan(np.radians(r['theta'])):.3f})")
+
+
+HEAP_RAMP = {  # the 20 degree heap of pile_stability_2d, loaded from a stress-free state by a gravity ramp
+    "ramp 0.5 s + drag, 48 x 16": ["preparation.damping_time=0.02", "preparation.until=0.5"],
+    "ramp 0.5 s, 48 x 16": [],
+    "ramp 0.5 s + drag, 96 x 32": ["preparation.damping_time=0.02", "preparation.until=0.5", "grid.cells=[96,32]",
+                                   "time.end=0.5", "time.outputs=5"],
+}
+
+
+def heap_gravity_ramp(path, runs=None):
+    """The 20 degree heap (acoustic flux, yield, loose support, friction 0.69) built stress-free and
+    loaded by ``preparation.gravity_ramp = 0.5``: bulk grain speed against time, and the stress ratio
+    and speed at the end of the ramp (about 10 minutes on 2 cores).  ``runs``: {label: dataset} already
+    computed with the settings of ``HEAP_RAMP``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if runs is None:
+        case, _ = _pile_material()
+        case = {k: v for k, v in case.items() if k not in ("study", "piles")}
+        base = ['numerics.flux="acoustic"', 'relaxation.model="yield"', "relaxation.loose_support=true",
+                "relaxation.loose_friction=0.69", 'initial.profile="uniform"', "initial.volume_fraction=0.6",
+                "preparation.gravity_ramp=0.5", "time.end=2.0", "time.outputs=20"]
+        runs = {k: run(case, base + v) for k, v in HEAP_RAMP.items()}
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+    for label, ds in runs.items():
+        st = [heap_stress_state(ds, k) for k in range(len(ds.time))]
+        axes[0].plot(ds.time, [1e3 * s["bulk_speed"] for s in st], "o-", ms=3, label=label)
+    axes[0].axvline(0.5, color="k", lw=0.5)
+    axes[0].set(xlabel="t [s]", ylabel="rms grain speed in the bulk [mm/s]",
+                title="gravity ramp 0 -> 0.5 s, then free")
+    axes[0].legend(fontsize=8)
+    ds = next(iter(runs.values()))
+    k = int(np.argmin(np.abs(ds.time.values - 0.5)))
+    s = heap_stress_state(ds, k)
+    ext = [float(ds.x[0]), float(ds.x[-1]), float(ds.y[0]), float(ds.y[-1])]
+    im = axes[1].imshow(np.where(s["stressed"], s["ratio"], np.nan).T, origin="lower", extent=ext, vmin=0, vmax=0.6,
+                        aspect="auto")
+    fig.colorbar(im, ax=axes[1], label="q/p (friction peak 0.59)")
+    axes[1].set(xlabel="x [m]", ylabel="y [m]", title=f"stress ratio at t = {float(ds.time[k]):.1f} s")
+    im = axes[2].imshow(1e3 * np.where(s["grains"], s["speed"], np.nan).T, origin="lower", extent=ext, aspect="auto",
+                        norm=matplotlib.colors.LogNorm(0.5, 200))
+    fig.colorbar(im, ax=axes[2], label="grain speed [mm/s]")
+    axes[2].set(xlabel="x [m]", title=f"speed at t = {float(ds.time[k]):.1f} s (drag on)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def heap_stress_state(ds, k):
+    """Stress ratio ``q/p`` and grain speed of snapshot ``k`` of a 2D heap; ``bulk``: stressed cells
+    (``p`` above 1e-3 of its largest value) whose eight neighbours are stressed too."""
+    s = ds.isel(time=k)
+    sxx, syy, sxy = s.stress_xx.values, s.stress_yy.values, s.stress_xy.values
+    p = -(sxx + syy) / 2
+    q = np.sqrt(((sxx - syy) / 2) ** 2 + sxy ** 2)
+    stressed = p > 1e-3 * max(float(p.max()), 1e-300)
+    ratio = np.where(stressed, q / np.where(stressed, p, 1.0), 0.0)
+    speed = np.sqrt(s.velocity_x.values ** 2 + s.velocity_y.values ** 2)
+    pad = np.pad(stressed, 1)
+    bulk = stressed & np.all([np.roll(np.roll(pad, i, 0), j, 1)[1:-1, 1:-1] for i in (-1, 0, 1) for j in (-1, 0, 1)], axis=0)
+    return dict(stressed=stressed, bulk=bulk, ratio=ratio, speed=speed, grains=s.volume_fraction.values > 0.3,
+                bulk_speed=float(np.sqrt(np.mean(speed[bulk] ** 2))) if bulk.any() else 0.0)
 
 
 def deposits():

@@ -32,6 +32,8 @@ BAD = [
     ('material.energy="full"', "material.gruneisen"),
     ('boundary.x_lower="periodic"', "periodic must be set on both faces"),
     ("time.outputs=0", "time.outputs = 0"),
+    ("preparation.gravity_ramp=-1", "preparation.gravity_ramp = -1"),
+    ("preparation.gravity_ramp=0.1", "preparation.gravity_ramp = 0.1: needs physics.gravity"),
 ]
 
 

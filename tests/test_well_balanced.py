@@ -112,3 +112,43 @@ def test_source_is_gravity_to_second_order():
     loose = jnp.asarray([m.critical_density * 0.5])
     phi = (jnp.asarray(0.5 * 9.81 * 0.01), jnp.asarray(-0.5 * 9.81 * 0.01), jnp.asarray(9.81 * 0.01))
     assert float(WB.momentum_source(eq, loose, phi, 0.01)[0]) == pytest.approx(float(loose[0]) * -9.81, rel=1e-15)
+
+
+def test_gravity_ramp_values():
+    from hertzflow.equations.compaction_euler import CompactionEuler
+    from hertzflow.numerics.step import ramped_gravity
+
+    m = HertzMaterial(grain_density=2700.0, critical_volume_fraction=0.6, k=50.0)
+    eq = CompactionEuler(material=m, gravity=(-9.81,), dim=1, gravity_on=True)
+    for t, f in ((0.0, 0.0), (0.05, 0.5), (0.1, 1.0), (0.3, 1.0), (0.025, np.sin(np.pi / 8) ** 2)):
+        assert float(ramped_gravity(eq, jnp.asarray(t), 0.1).gravity[0]) == pytest.approx(-9.81 * f, rel=1e-14, abs=1e-300)
+
+
+def test_gravity_ramp_loads_a_stress_free_layer_into_the_equilibrium_of_full_gravity():
+    """``preparation.gravity_ramp``: a granular layer built stress-free (uniform, at the contact
+    threshold; soft grains, E = 5e7 Pa, acoustic flux, loose support) under a gravity ramped up over
+    0.3 s, with a drag until 0.5 s, is at 0.6 s a static equilibrium of the full gravity in its bulk:
+    ``d sigma_yy/dy = rho |g|`` between neighbours in contact below the two top cells (measured within
+    1.8e-3), grains there at rest (measured 2e-4 m/s), mass conserved.  The top cells are not: the
+    stress-free start has no stiffness, so the first compaction leaves a partly filled surface cell out
+    of contact (measured -3e-3 m/s; docs/piles.md)."""
+    case = layer_case("granular", dim=2, cells=20, end=0.6)
+    case["material"]["young_modulus"] = 5.0e7
+    case["initial"].update(profile="uniform", volume_fraction=0.6)
+    case["preparation"] = dict(gravity_ramp=0.3, damping_time=0.02, until=0.5)
+    case["relaxation"] = dict(loose_support=True)
+    case["numerics"]["flux"] = "acoustic"
+    ds = hertzflow.run(case)
+    assert ds.attrs["status"] == "completed"
+    last = ds.isel(time=-1, x=0)
+    rho, s, a = last.density.values, last.stress_yy.values, last.volume_fraction.values
+    dy = float(ds.y[1] - ds.y[0])
+    contact = np.flatnonzero(a > 0.6)
+    bulk = contact[:-2]
+    assert len(bulk) >= 12 and np.all(np.diff(contact) == 1)
+    i = bulk[:-1]
+    balance = (s[i + 1] - s[i]) / dy / (9.81 * 0.5 * (rho[i] + rho[i + 1]))
+    assert np.max(np.abs(balance - 1.0)) < 5e-3, balance
+    assert np.max(np.abs(last.velocity_y.values[bulk])) < 1e-3
+    assert abs(ds.attrs["vacuum_mass_added_relative"]) < 1e-6
+    assert float(rho.sum() * dy) == pytest.approx(0.4 * 0.6 * 2700.0, rel=1e-6)  # the stress-free layer's mass

@@ -219,6 +219,11 @@ class PreparationConfig(_Strict):
         0.0, description="momentum decay time during the preparation [s] (integrated exactly; 0: off)"
     )
     until: Annotated[float, Field(ge=0)] = Field(0.0, description="end of the preparation phase [s]")
+    gravity_ramp: Annotated[float, Field(ge=0)] = Field(
+        0.0, description="gravity rises from 0 to its value over this time [s] as sin^2(pi t / 2 T), so that a "
+        "body built stress-free (its equilibrium without gravity) is loaded through quasi-static states "
+        "(0: full gravity from the start)"
+    )
 
 
 class PhysicsConfig(_Strict):
@@ -597,6 +602,8 @@ class CaseConfig(_Strict):
         if (pr.damping_time > 0) != (pr.until > 0):
             raise ValueError(f"preparation: damping_time = {pr.damping_time} and until = {pr.until} must be set "
                              "together (both > 0) or not at all")
+        if pr.gravity_ramp > 0 and not any(self.physics.gravity):
+            raise ValueError(f"preparation.gravity_ramp = {pr.gravity_ramp}: needs physics.gravity")
         r = self.relaxation
         if r.loose_friction > 0 and not (isinstance(self.material, GranularMaterialConfig) and any(self.physics.gravity)):
             raise ValueError(f"relaxation.loose_friction = {r.loose_friction}: needs material.model = 'granular' "

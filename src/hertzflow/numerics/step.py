@@ -43,6 +43,8 @@ class Scheme:
     #: dynamic relaxation: momentum decay time while ``t < damping_until`` (``[preparation]``; 0: off)
     damping_time: float = 0.0
     damping_until: float = 0.0
+    #: gravity ramped from 0 over this time (``preparation.gravity_ramp``; 0: off)
+    gravity_ramp: float = 0.0
     #: Coulomb friction of loose grains on the grains below them (``relaxation.loose_friction``; 0: off),
     #: along the gravity axis ``friction_axis`` (``friction_side`` -1: gravity towards its lower end),
     #: and on that end's wall when ``friction_floor`` (a no-slip floor)
@@ -291,6 +293,8 @@ def step(scheme, eq, faces, q, t, dt, dx):
     Returns ``(q_new, mass_added)``: the mass per unit cell volume the vacuum
     treatment added (``numerics.vacuum_fraction``; 0 when off).
     """
+    if scheme.gravity_ramp > 0.0 and eq.gravity_on:
+        eq = ramped_gravity(eq, t + 0.5 * dt, scheme.gravity_ramp)
     rhs, q_half = flux_divergence(scheme, eq, faces, q, t, dt, dx)
     q_new = q + dt * rhs
     if eq.gravity_on:
@@ -305,6 +309,20 @@ def step(scheme, eq, faces, q, t, dt, dx):
     if scheme.vacuum_fraction > 0.0:
         return vacuum(scheme, eq, q_new)
     return q_new, jnp.zeros((), q.dtype)
+
+
+def ramped_gravity(eq, t, ramp):
+    """``eq`` with gravity ``g sin^2(pi t / 2 T)`` for ``t < T = ramp``, ``g`` after (``preparation.gravity_ramp``).
+
+    At the middle of the step (second order in time).  The ramp starts and ends with zero rate,
+    so a body built stress-free (at equilibrium without gravity) is loaded through a sequence of
+    near-static states instead of being dropped: the gravity turn-on of geomechanics codes.
+    Everything that uses gravity within the step (source, hydrostatic reconstruction, wall
+    mirrors, loose-grain contact) sees the same value; the CFL step keeps the full one.
+    """
+    s = jnp.clip(t / ramp, 0.0, 1.0)
+    f = jnp.sin(0.5 * jnp.pi * s) ** 2
+    return dataclasses.replace(eq, gravity=tuple(g * f.astype(jnp.asarray(g).dtype) for g in eq.gravity))
 
 
 def loose_friction(scheme, eq, q, dt):
