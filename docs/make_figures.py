@@ -139,11 +139,13 @@ def slope_angles(path, angles=(10, 20, 25, 30, 33, 36, 40)):
                   f"tau/sigma_yy {r['ratio']:.3f} (tan {np.tan(np.radians(r['theta'])):.3f})")
 
 
-HEAP_RAMP = {  # the 20 degree heap of pile_stability_2d, loaded from a stress-free state by a gravity ramp
-    "ramp 0.5 s + drag, 48 x 16": ["preparation.damping_time=0.02", "preparation.until=0.5"],
-    "ramp 0.5 s, 48 x 16": [],
-    "ramp 0.5 s + drag, 96 x 32": ["preparation.damping_time=0.02", "preparation.until=0.5", "grid.cells=[96,32]",
-                                   "time.end=0.5", "time.outputs=5"],
+#: the variant of pile_stability_2d that loads its 20 degree heap by a gravity ramp (with a drag during it), and
+#: the figure's runs: that variant, without the drag, and on a grid twice as fine (to the end of the ramp)
+HEAP_RAMP_VARIANT = "20 deg, acoustic, yield, support, friction, gravity ramp"
+HEAP_RAMP = {
+    "ramp 0.5 s + drag, 48 x 16": lambda v: v,
+    "ramp 0.5 s, 48 x 16": lambda v: [o for o in v if not o.startswith(("preparation.damping_time", "preparation.until"))],
+    "ramp 0.5 s + drag, 96 x 32": lambda v: v + ["grid.cells=[96,32]", "time.end=0.5", "time.outputs=5"],
 }
 
 
@@ -151,7 +153,7 @@ def heap_gravity_ramp(path, runs=None):
     """The 20 degree heap (acoustic flux, yield, loose support, friction 0.69) built stress-free and
     loaded by ``preparation.gravity_ramp = 0.5``: bulk grain speed against time, and the stress ratio
     and speed at the end of the ramp (about 10 minutes on 2 cores).  ``runs``: {label: dataset} already
-    computed with the settings of ``HEAP_RAMP``."""
+    computed as ``HEAP_RAMP`` says."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -159,11 +161,9 @@ def heap_gravity_ramp(path, runs=None):
 
     if runs is None:
         case, _ = _pile_material()
+        variant = next(v["set"] for v in case["piles"]["variant"] if v["name"] == HEAP_RAMP_VARIANT)
         case = {k: v for k, v in case.items() if k not in ("study", "piles")}
-        base = ['numerics.flux="acoustic"', 'relaxation.model="yield"', "relaxation.loose_support=true",
-                "relaxation.loose_friction=0.69", 'initial.profile="uniform"', "initial.volume_fraction=0.6",
-                "preparation.gravity_ramp=0.5", "time.end=2.0", "time.outputs=20"]
-        runs = {k: run(case, base + v) for k, v in HEAP_RAMP.items()}
+        runs = {k: run(case, make(variant + ["time.end=2.0", "time.outputs=20"])) for k, make in HEAP_RAMP.items()}
     fig, axes = plt.subplots(1, 3, figsize=(15, 4))
     for label, ds in runs.items():
         st = [heap_stress_state(ds, k) for k in range(len(ds.time))]
