@@ -134,6 +134,10 @@ class CompactionEuler:
         un = q[1 + axis] * thermo.specific_volume(q[0])
         return jnp.abs(un) + self.sound_speed(q)
 
+    def max_speeds(self, q):
+        """``[max_speed(q, a) for a in axes]`` (the CFL step's interface; see ``Hyperelastic.max_speeds``)."""
+        return [self.max_speed(q, a) for a in range(self.dim)]
+
     def source(self, q):
         """Gravity: ``(0, rho g, rho u.g)``."""
         rho = q[0]

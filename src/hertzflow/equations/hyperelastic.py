@@ -244,15 +244,6 @@ class Hyperelastic:
         ls = tuple(l for l in range(self.dim) if n[l] != 0.0)
         return self._contract(self.wave_tensor(q, ls), n)
 
-    def acoustic_eigen_bounds(self, q, n):
-        """``(lambda_min_real, spectral_radius, complex)`` of ``M(n)`` per cell.
-
-        ``lambda_min_real``: smallest real part of the eigenvalues (< 0 or
-        ``complex``: not hyperbolic in direction ``n``).
-        """
-        M = self.acoustic_matrix(q, n)
-        return _eigen_bounds(M)
-
     def wave_speed(self, q, axis: int, C=None):
         """Fastest acoustic speed along ``axis``: ``sqrt(spectral radius of M(e_axis))``.
         ``C``: a precomputed ``wave_tensor(q)`` (else only its ``l = axis`` part is computed)."""

@@ -400,7 +400,7 @@ def vacuum(scheme, eq, q):
 def stable_dt(scheme, eq, q, dx):
     """CFL step for the unsplit scheme: ``cfl / sum_a (max|s_a| / dx_a + sqrt(|g_a| / 2 dx_a))``."""
     rate = 0.0
-    speeds = eq.max_speeds(q) if hasattr(eq, "max_speeds") else [eq.max_speed(q, a) for a in range(eq.dim)]
+    speeds = eq.max_speeds(q)
     for a in range(eq.dim):
         rate = rate + jnp.max(speeds[a]) / dx[a]
         if eq.gravity_on:  # a grain at rest falls one cell in sqrt(2 dx / g): pressureless gas at rest
