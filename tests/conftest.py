@@ -1,9 +1,25 @@
 import os
+import shutil
+import tempfile
 from pathlib import Path
 
 import pytest
 
-import hertzflow  # noqa: F401  (float64)
+# One persistent compilation cache for the session, fresh (a stale cache must not hide a compile
+# error) and shared by the pytest-xdist workers and the subprocesses the tests start, which inherit
+# this variable from the first process (the controller); it removes the cache when the session ends.
+if "HERTZFLOW_COMPILATION_CACHE" not in os.environ:
+    os.environ["HERTZFLOW_COMPILATION_CACHE"] = _SESSION_CACHE = tempfile.mkdtemp(prefix="hertzflow-test-cache-")
+else:
+    _SESSION_CACHE = None
+
+import hertzflow  # noqa: E402,F401  (float64)
+
+
+def pytest_unconfigure(config):
+    if _SESSION_CACHE and not hasattr(config, "workerinput"):
+        shutil.rmtree(_SESSION_CACHE, ignore_errors=True)
+
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"

@@ -141,3 +141,45 @@ def test_time_step_collapse_stops_with_a_diagnostic(tmp_path):
         run(EXAMPLES / "riemann_1d.toml", over, output=tmp_path)
     ds = xr.open_dataset(tmp_path / "riemann_1d.nc")
     assert ds.attrs["status"].startswith("stopped: time step collapsed")
+
+
+_CACHE_PROBE = """
+import sys
+import jax.monitoring
+hits = []
+jax.monitoring.register_event_listener(lambda name, **kw: hits.append(name) if name.endswith("/cache_hits") else None)
+import jax, hertzflow
+hertzflow.run(sys.argv[1], ["grid.cells=[64]", "time.end=0.02", "time.outputs=1", "output.exact=false"])
+print(jax.config.jax_compilation_cache_dir, len(hits))
+"""
+
+
+def test_a_case_run_again_in_a_new_process_loads_its_compiled_loop_from_the_cache(tmp_path):
+    """``HERTZFLOW_COMPILATION_CACHE`` (default ``$XDG_CACHE_HOME/hertzflow/jax``): the first process compiles and stores the run's programs, a second
+    one loads them (JAX's cache-hit events); ``0`` switches the cache off, and a user's own
+    ``JAX_COMPILATION_CACHE_DIR`` is kept."""
+    import os
+
+    case = str(EXAMPLES / "riemann_1d.toml")
+
+    def probe(**env):
+        e = {k: v for k, v in os.environ.items() if k not in ("HERTZFLOW_COMPILATION_CACHE", "JAX_COMPILATION_CACHE_DIR")}
+        e.update(env)
+        # programs that compile in under a second are not stored (JAX's default): store them all here
+        e["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = "0"
+        r = subprocess.run([sys.executable, "-c", _CACHE_PROBE, case], capture_output=True, text=True, env=e,
+                           cwd=tmp_path, timeout=300)
+        assert r.returncode == 0, r.stderr
+        path, hits = r.stdout.split()[-2:]
+        return path, int(hits)
+
+    cache = tmp_path / "cache"
+    assert probe(HERTZFLOW_COMPILATION_CACHE=str(cache)) == (str(cache), 0)
+    assert any(cache.iterdir())
+    path, hits = probe(HERTZFLOW_COMPILATION_CACHE=str(cache))
+    assert path == str(cache) and hits >= 1
+    assert probe(HERTZFLOW_COMPILATION_CACHE="0") == ("None", 0)
+    own = tmp_path / "own"
+    assert probe(JAX_COMPILATION_CACHE_DIR=str(own)) == (str(own), 0)
+    xdg = tmp_path / "xdg"  # the default: the user's cache directory
+    assert probe(XDG_CACHE_HOME=str(xdg))[0] == str(xdg / "hertzflow" / "jax")

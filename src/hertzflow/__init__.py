@@ -37,6 +37,35 @@ import jax  # noqa: E402
 # float64 by default; float32 is selected per run (numerics.precision).
 jax.config.update("jax_enable_x64", True)
 
+#: the cache's size limit, least recently used entries evicted beyond it
+COMPILATION_CACHE_BYTES = 2 << 30
+
+
+def _compilation_cache():
+    """JAX's persistent compilation cache, so that a case run again (another process, another day)
+    skips XLA's compile: 30-60 s for a 3D granular loop on a laptop-class CPU (docs/performance.md).
+
+    In ``$HERTZFLOW_COMPILATION_CACHE`` if set (``0``: off), else ``$XDG_CACHE_HOME/hertzflow/jax``
+    (``~/.cache/hertzflow/jax``), at most ``COMPILATION_CACHE_BYTES``; never over a user's own
+    ``JAX_COMPILATION_CACHE_DIR`` / ``jax_compilation_cache_dir``.  Entries are keyed by the
+    compiled program, the JAX and XLA versions and flags: a hit runs the same machine code, bit
+    for bit.  Only compiles that took over a second are stored (JAX's default).
+    """
+    setting = os.environ.get("HERTZFLOW_COMPILATION_CACHE", "")
+    if setting == "0" or os.environ.get("JAX_COMPILATION_CACHE_DIR") or jax.config.jax_compilation_cache_dir:
+        return
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    path = setting or os.path.join(base, "hertzflow", "jax")
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError:  # read-only home: run without the cache
+        return
+    jax.config.update("jax_compilation_cache_dir", path)
+    jax.config.update("jax_compilation_cache_max_size", COMPILATION_CACHE_BYTES)  # locks the cache (filelock)
+
+
+_compilation_cache()
+
 __version__ = "0.1.0"
 
 from .simulation import run  # noqa: E402

@@ -153,6 +153,9 @@ def main(argv=None):
 
     from .. import __version__
 
+    # the compile times reported are XLA's, not a load from the persistent cache of an earlier run
+    jax.config.update("jax_enable_compilation_cache", False)
+
     info = machine()
     stamp = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
     print(f"# {stamp}  {info['cpu']} ({info['cores']} cores), JAX {info['jax']}: {info['jax_devices']}")
