@@ -34,6 +34,8 @@ BAD = [
     ("time.outputs=0", "time.outputs = 0"),
     ("preparation.gravity_ramp=-1", "preparation.gravity_ramp = -1"),
     ("preparation.gravity_ramp=0.1", "preparation.gravity_ramp = 0.1: needs physics.gravity"),
+    ("numerics.curl_cleaning=0.6", "numerics.curl_cleaning = 0.6"),
+    ("numerics.curl_cleaning=0.1", "numerics.curl_cleaning = 0.1: cleans the distortion of the granular model in 2D"),
 ]
 
 

@@ -355,10 +355,9 @@ def _curl_ratio(A, dx):
     return curl / grad
 
 
-def test_curl_of_the_distortion_drifts_at_truncation_level():
-    """Conservative form: curl A = 0 is not built in.  A compatible pulse (A = s0 (I - D Y), Y = grad psi,
-    with the same central differences D that measure the curl, so curl_h A = 0 to round-off at t = 0)
-    radiates waves; the drift of curl_h A is measured relative to |grad_h A|."""
+def _compatible_pulse():
+    """A compatible pulse on the periodic grid of ``_pair_sim``: ``A = s0 (I - D Y)``, ``Y = grad psi``,
+    with the same central differences ``D`` that measure the curl (``curl_h A = 0`` to round-off)."""
     sim = _pair_sim("granular", "x", threshold_drop=0.04)
     eq = sim.eq
     X = sim.grid.mesh()
@@ -372,24 +371,129 @@ def test_curl_of_the_distortion_drifts_at_truncation_level():
     det = A[0][0] * A[1][1] - A[0][1] * A[1][0]
     rho = eq.reference_density * det
     w0 = np.stack([rho, 0 * rho, 0 * rho, A[0][0], A[0][1], A[1][0], A[1][1]])
-    q0 = eq.to_conserved(jnp.asarray(w0))
     assert _curl_ratio(A, H_1D) < 1e-12  # round-off
+    return sim, eq.to_conserved(jnp.asarray(w0))
+
+
+def _advance_pulse(sim, q0, scheme=None):
     from hertzflow.numerics.loop import advance
-    from hertzflow.simulation import _fields
 
     dx = tuple(jnp.asarray(v, jnp.float64) for v in sim.grid.dx)  # as Simulation.run: the compiled loop is reused
-    out = advance(sim.scheme, eq, sim.faces, q0, 0.0, T_END, 10000, dx, 1e-12 * T_END)
-    qT = out["q"]
+    out = advance(scheme or sim.scheme, sim.eq, sim.faces, q0, 0.0, T_END, 10000, dx, 1e-12 * T_END)
     assert int(out["status"]) == 1
+    return out["q"]
+
+
+@pytest.fixture(scope="module")
+def pulse():
+    sim, q0 = _compatible_pulse()
+    return sim, q0, _advance_pulse(sim, q0)
+
+
+def _distortion(eq, q):
+    return [[np.asarray(q[eq.a_index(i, j)]) for j in range(2)] for i in range(2)]
+
+
+def test_curl_of_the_distortion_drifts_at_truncation_level(pulse):
+    """Conservative form: curl A = 0 is not built in.  The compatible pulse radiates waves; the drift of
+    curl_h A is measured relative to |grad_h A|."""
+    from hertzflow.simulation import _fields
+
+    sim, _, qT = pulse
+    eq = sim.eq
     f = _fields(eq, qT)
-    AT = [[np.asarray(qT[eq.a_index(i, j)]) for j in range(2)] for i in range(2)]
-    drift = _curl_ratio(AT, H_1D)
+    drift = _curl_ratio(_distortion(eq, qT), H_1D)
     # measured 0.0136 (P = 64, w = 8 cells, t = 1 ms); 0.027 at P = 32, 0.0059 at P = 128 (docs/hyperelastic.md)
     assert drift < 0.02
     assert drift > 1e-6  # it does drift: the conservative form does not preserve the discrete curl
     assert float(f["non_hyperbolic"].max()) == 0.0  # small shear: hyperbolic everywhere
     assert float(f["shear_strain"].max()) < 0.05
     assert np.abs(np.asarray(f["distortion_volume_error"])).max() < 1e-4  # measured 2.3e-5: det A vs rho
+
+
+def test_curl_diffusion_is_the_discrete_curl_curl():
+    """``Hyperelastic.curl_diffusion`` on a Fourier mode of the incompatible part is ``-k_h^2`` times it
+    (``k_h = 2 sin(k h / 2) / h``, the edge-centred differences), on a discrete gradient of node values it
+    is zero to round-off (2D and 3D), and in 1D it is zero."""
+    ng, h = 2, 0.1
+    rng = np.random.default_rng(3)
+    for d, n in ((2, 12), (3, 6)):
+        eq = Hyperelastic(material=None, dim=d)
+        N = n + 2 * ng
+        x = (np.arange(N) - ng + 0.5) * h
+        k = 2 * np.pi / (n * h)
+        w = np.zeros((eq.nvar,) + (N,) * d)
+        mode = np.sin(k * x).reshape((N,) + (1,) * (d - 1)) * np.ones((N,) * d)  # varies along x
+        w[eq.a_index(0, 1)] = mode  # A_xy(x): curl of row x, c_xy = dA_xy/dx != 0
+        r = np.asarray(eq.curl_diffusion(jnp.asarray(w), (h,) * d, ng))
+        inner = (slice(ng, ng + n),) * d
+        kh2 = (2 * np.sin(k * h / 2) / h) ** 2
+        np.testing.assert_allclose(r[eq.a_index(0, 1)], -kh2 * mode[inner], atol=1e-12 * kh2)
+        others = [m for m in range(eq.nvar) if m != eq.a_index(0, 1)]
+        assert np.abs(r[others]).max() < 1e-12 * kh2
+        # a discrete gradient: A_ij = d_j X_i from node values X_i, averaged to the cell centres
+        for i in range(d):
+            X = rng.normal(size=(N + 1,) * d)
+            for j in range(d):
+                g = np.diff(X, axis=j) / h
+                for m in range(d):
+                    if m != j:
+                        g = 0.5 * (np.take(g, range(1, N + 1), axis=m) + np.take(g, range(N), axis=m))
+                w[eq.a_index(i, j)] = g
+        r = np.asarray(eq.curl_diffusion(jnp.asarray(w), (h,) * d, ng))
+        assert np.abs(r).max() < 1e-12 * np.abs(w).max() / h**2
+    eq1 = Hyperelastic(material=None, dim=1)
+    assert np.abs(np.asarray(eq1.curl_diffusion(jnp.ones((3, 8)), (h,), ng))).max() == 0.0
+
+
+def test_curl_cleaning_holds_the_involution_and_not_the_waves(pulse):
+    """``numerics.curl_cleaning``: on the compatible pulse, the drift of ``curl_h A`` falls well below that
+    of the conservative form, while the waves (density) move by much less than their own amplitude."""
+    import dataclasses
+
+    sim, q0, plain = pulse
+    scheme = dataclasses.replace(sim.scheme, curl_cleaning=0.25)
+    assert scheme.curl_on and not sim.scheme.curl_on
+    clean = _advance_pulse(sim, q0, scheme)
+    eq = sim.eq
+    drift, drift0 = _curl_ratio(_distortion(eq, clean), H_1D), _curl_ratio(_distortion(eq, plain), H_1D)
+    # measured (s = 0.25): drift 0.0100 against 0.0136; density change 5.9e-4 of the waves' amplitude
+    assert drift < 0.85 * drift0, (drift, drift0)
+    wave = np.abs(np.asarray(plain[0] - q0[0])).max()
+    assert np.abs(np.asarray(clean[0] - plain[0])).max() < 3e-3 * wave
+
+
+def test_curl_cleaning_damps_a_grid_scale_incompatibility_at_its_exact_rate(pulse):
+    """Loose grains at rest (energy-free, so nothing moves) with an incompatible ``A_xy = eps sin(k x)``,
+    four cells a wavelength, and a compatible ``A_xx = s + eps cos(k x)``: each step multiplies the first
+    by ``1 - 4 s sin^2(k h / 2)`` (the diffusion number ``s``) and leaves the second exactly as it is."""
+    import dataclasses
+
+    sim, _, _ = pulse
+    eq = sim.eq
+    X = sim.grid.mesh()
+    k, eps, s = np.pi / (2 * H_1D), 0.01, 0.25
+    alpha = 0.5  # below the lowest contact threshold, 0.56
+    iso = np.sqrt(alpha / 0.6)
+    axy, axx = eps * np.sin(k * X[0]), iso + eps * np.cos(k * X[0])
+    rho = 2700.0 * alpha * np.ones_like(axx)
+    zero = 0 * rho
+    q0 = jnp.asarray(np.stack([rho, zero, zero, axx, axy, zero, iso + zero]))
+    scheme = dataclasses.replace(sim.scheme, curl_cleaning=s)
+    from hertzflow.numerics.loop import advance
+
+    dx = tuple(jnp.asarray(v, jnp.float64) for v in sim.grid.dx)
+    q, n = q0, 0
+    for stop in (1, 2, 3):  # nothing limits the step: one step per call
+        out = advance(scheme, eq, sim.faces, q, (stop - 1) * T_END, stop * T_END, 10000, dx, 1e-12 * T_END)
+        assert int(out["status"]) == 1
+        q, n = out["q"], n + int(out["steps"])
+    assert n == 3
+    q = np.asarray(q)
+    assert np.abs(q[1:3]).max() == 0.0  # at rest: nothing but the cleaning acts
+    factor = (1.0 - 4.0 * s * np.sin(k * H_1D / 2) ** 2) ** n
+    np.testing.assert_allclose(q[eq.a_index(0, 1)], factor * axy, atol=1e-12)
+    np.testing.assert_allclose(q[eq.a_index(0, 0)], axx, rtol=0, atol=1e-14)
 
 
 # -- hyperbolicity --------------------------------------------------------------------

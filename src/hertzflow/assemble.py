@@ -107,7 +107,7 @@ def build_scheme(cfg: C.CaseConfig, devices: int = 1) -> Scheme:
         well_balanced=well_balanced_axes(cfg), vacuum_fraction=float(n.vacuum_fraction),
         strip_cells=int(n.strip_cells) if strips else 0,
         damping_time=float(cfg.preparation.damping_time), damping_until=float(cfg.preparation.until),
-        gravity_ramp=float(cfg.preparation.gravity_ramp), **_friction(cfg),
+        gravity_ramp=float(cfg.preparation.gravity_ramp), curl_cleaning=float(n.curl_cleaning), **_friction(cfg),
     )
 
 

@@ -441,6 +441,55 @@ class Hyperelastic:
                 out.append(-t)
         return jnp.stack(out)
 
+    # -- curl cleaning --------------------------------------------------------
+    def curl_diffusion(self, w, dx, ng):
+        """``-curl curl A_i`` (each row ``A_i`` of the distortion) over the interior, from padded
+        primitive states ``w``: the operator of ``numerics.curl_cleaning``.
+
+        ``dA_i/dt = -nu curl(curl A_i)`` diffuses the incompatible part of the distortion,
+        ``c_jk = dA_ik/dx_j - dA_ij/dx_k``: ``dc/dt = nu lap(c)``, and leaves a gradient
+        ``A_i = grad X_i`` alone (a parabolic curl cleaning, the counterpart of the parabolic
+        divergence cleaning of MHD: Dedner et al., J. Comput. Phys. 175 (2002) 645-673; for the
+        distortion, Dumbser et al., J. Comput. Phys. 348 (2017) 298-342, clean its curl with GLM).
+        Discretely ``c_jk`` lives on the cell edges (corners in 2D), from differences across
+        ``j`` and ``k`` averaged along the other: a discrete gradient of node values has
+        ``c = 0`` exactly and is not changed.  Zero in 1D.
+        """
+        d = self.dim
+        n = [w.shape[a + 1] - 2 * ng for a in range(d)]
+
+        def diff(f, a):  # to the half points along a
+            return (jax.lax.slice_in_dim(f, 1, f.shape[a], axis=a)
+                    - jax.lax.slice_in_dim(f, 0, f.shape[a] - 1, axis=a)) / dx[a]
+
+        def avg(f, a):
+            return 0.5 * (jax.lax.slice_in_dim(f, 1, f.shape[a], axis=a)
+                          + jax.lax.slice_in_dim(f, 0, f.shape[a] - 1, axis=a))
+
+        def crop(f, skip):  # centre positions 1 .. N-2 on the axes not in skip, then the interior
+            for b in range(d):
+                if b not in skip:
+                    f = jax.lax.slice_in_dim(f, 1, f.shape[b] - 1, axis=b)
+                f = jax.lax.slice_in_dim(f, ng - 1, ng - 1 + n[b], axis=b)
+            return f
+
+        out = [jnp.zeros(tuple(n), w.dtype)] * (1 + d)
+        for i in range(d):
+            b = [w[self.a_index(i, k)] for k in range(d)]
+            c = {}
+            for j in range(d):
+                for k in range(j + 1, d):  # c_jk, staggered along j and k
+                    c[j, k] = avg(diff(b[k], j), k) - avg(diff(b[j], k), j)
+            for l in range(d):
+                # dA_il/dt = -(curl curl A_i)_l = sum_j d_j c_jl
+                t = 0.0
+                for j in range(d):
+                    if j != l:
+                        cjl = c[j, l] if j < l else -c[l, j]
+                        t = t + crop(avg(diff(cjl, j), l), skip=(j, l))
+                out.append(t if d > 1 else out[0])
+        return jnp.stack(out)
+
     # -- irreversibility: relaxation of the distortion (model.md section 2) ------
     def relax(self, q, dt):
         """Relax the shear part of ``A`` towards isotropy, keeping ``det A`` (operator split, after the step).

@@ -157,6 +157,12 @@ class NumericsConfig(_Strict):
         "Godunov-Peshkov-Romenski term u_k (dA_ij/dx_k - dA_ik/dx_j) so that A is carried by the flow "
         "where curl A has drifted",
     )
+    curl_cleaning: Annotated[float, Field(ge=0, le=0.5)] = Field(
+        0.0,
+        description="granular model in 2D/3D: parabolic cleaning of the involution curl A = 0, dA_i/dt = "
+        "-nu curl curl A_i (each row of the distortion), given as the diffusion number nu dt / h^2 of a step "
+        "(h: the smallest cell size; stable up to 0.5 in 2D, 0.25 in 3D); it damps the incompatible part of A and leaves a gradient unchanged (0: off)",
+    )
     vacuum_fraction: Annotated[float, Field(ge=0, lt=0.01)] = Field(
         0.0,
         description="vacuum treatment: after every step, cells below this volume fraction are reset to rest at it "
@@ -515,6 +521,12 @@ class CaseConfig(_Strict):
         if self.numerics.flux == "acoustic" and not isinstance(self.material, GranularMaterialConfig):
             raise ValueError(f"numerics.flux = 'acoustic': needs material.model = 'granular' (the traction-velocity "
                              f"solver of the hyperelastic model), not {self.material.model!r}; use 'rusanov' or 'hll'")
+        if self.numerics.curl_cleaning > 0 and (not isinstance(self.material, GranularMaterialConfig) or d < 2):
+            raise ValueError(f"numerics.curl_cleaning = {self.numerics.curl_cleaning}: cleans the distortion of the "
+                             f"granular model in 2D or 3D (material.model = 'granular', 2 or 3 grid axes); use 0 here")
+        if d == 3 and self.numerics.curl_cleaning > 0.25:
+            raise ValueError(f"numerics.curl_cleaning = {self.numerics.curl_cleaning}: must be <= 0.25 in 3D (the "
+                             f"stability limit of the explicit diffusion; 0.5 in 2D)")
         if self.physics.gravity and len(self.physics.gravity) != d:
             raise ValueError(f"physics.gravity = {self.physics.gravity}: needs {d} component(s), one per axis")
         gas = isinstance(self.material, IdealGasMaterialConfig)

@@ -11,6 +11,7 @@ Godunov: the same with zero slopes and no predictor.
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import jax
 import jax.numpy as jnp
@@ -59,17 +60,22 @@ class Scheme:
     friction_axis: int = static(0)
     friction_side: int = static(-1)
     friction_floor: bool = static(False)
+    #: parabolic cleaning of curl A (granular model, ``numerics.curl_cleaning``): the diffusion number
+    #: ``nu dt / h^2`` of ``dA_i/dt = -nu curl curl A_i`` per step, ``h`` the smallest cell size (0: off)
+    curl_cleaning: float = 0.0
     #: derived, not to be set: which parts controlled by a float are on (its value > 0)
     vacuum_on: bool = static(False)
     damping_on: bool = static(False)
     ramp_on: bool = static(False)
     friction_on: bool = static(False)
+    curl_on: bool = static(False)
 
     def __post_init__(self):
         # from concrete values only: inside a jitted function the leaves are tracers, and the flags
         # come with the tree structure
         for flag, value in (("vacuum_on", self.vacuum_fraction), ("damping_on", self.damping_time),
-                            ("ramp_on", self.gravity_ramp), ("friction_on", self.loose_friction)):
+                            ("ramp_on", self.gravity_ramp), ("friction_on", self.loose_friction),
+                            ("curl_on", self.curl_cleaning)):
             if isinstance(value, (int, float)):
                 object.__setattr__(self, flag, value > 0.0)
 
@@ -173,6 +179,10 @@ def _divergence(scheme, eq, w, dt, dx, q=None, kinds=None):
     rhs, q_half = _divergence_fluxes(scheme, eq, w, dt, dx, q, kinds)
     if getattr(eq, "gpr", False):
         rhs = rhs + eq.nonconservative(w, dx, GHOSTS)
+    if scheme.curl_on:  # nu = s h^2 / dt: the update adds s h^2 (-curl curl A)
+        h = functools.reduce(jnp.minimum, dx)
+        nu = jnp.where(dt > 0.0, scheme.curl_cleaning * h * h / jnp.where(dt > 0.0, dt, 1.0), 0.0)
+        rhs = rhs + nu * eq.curl_diffusion(w, dx, GHOSTS)
     return rhs, q_half
 
 
