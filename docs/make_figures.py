@@ -50,6 +50,7 @@ def main():
     slope_angles(FIG / "slope_angles.png")
     runs = heap_gravity_ramp(FIG / "heap_gravity_ramp.png")
     heap_curl(FIG / "heap_curl.png", {k: runs[k] for k in HEAP_CURL})  # the same runs, to the end of the ramp
+    heap_curl_cleaning(FIG / "heap_curl_cleaning.png", runs[HEAP_CURL[0]])  # s = 0: the 48 x 16 drag run
     deposits()
 
 
@@ -296,6 +297,82 @@ def heap_curl(path, runs=None):
     plt.close(fig)
     c, o = r["curl"][r["inner"]], r["osc"][r["inner"]]
     print(f"correlation of |curl_h A| and the grid-scale speed over the bulk at the end: {np.corrcoef(c, o)[0, 1]:.2f}")
+
+
+def corner_curl(s, dx, dy):
+    """``|curl_h A| dx`` of a 2D snapshot on the cell corners: the edge-centred differences of
+    ``numerics.curl_cleaning`` (``D_x avg_y A_iy - D_y avg_x A_ix``, row by row), shape (nx-1, ny-1)."""
+    tot = 0.0
+    for i in "xy":
+        ax, ay = s[f"distortion_{i}x"].values, s[f"distortion_{i}y"].values
+        c = ((ay[1:, 1:] + ay[1:, :-1]) - (ay[:-1, 1:] + ay[:-1, :-1])) / (2 * dx) \
+            - ((ax[1:, 1:] + ax[:-1, 1:]) - (ax[1:, :-1] + ax[:-1, :-1])) / (2 * dy)
+        tot = tot + c * c
+    return np.sqrt(tot) * dx
+
+
+#: the diffusion numbers of ``heap_curl_cleaning``
+HEAP_CLEANING = (0.0, 0.1, 0.5)
+
+
+def heap_curl_cleaning(path, plain=None):
+    """The gravity-ramp heap (``HEAP_RAMP_VARIANT``, drag on, 48 x 16, to 2 s) with
+    ``numerics.curl_cleaning`` = ``HEAP_CLEANING``: incompatibility (corner and central curls),
+    largest ``|A|``, bulk speed and the height of the heap at its axis against time (about 6 minutes on
+    2 cores).  Prints the table of docs/piles.md.  ``plain``: the run without cleaning, if computed."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    case, _ = _pile_material()
+    variant = next(v["set"] for v in case["piles"]["variant"] if v["name"] == HEAP_RAMP_VARIANT)
+    case = {k: v for k, v in case.items() if k not in ("study", "piles")}
+    runs = {s: plain if s == 0.0 and plain is not None else
+            run(case, variant + ["time.end=2.0", "time.outputs=20", f"numerics.curl_cleaning={s}"])
+            for s in HEAP_CLEANING}
+    fig, axes = plt.subplots(1, 4, figsize=(19, 4))
+    print("| s | t [s] | `curl_h(A) dx`: central / corners, rms | largest `|A_ij|` | speed: smooth / grid-scale, "
+          "rms [mm/s] | bulk speed [mm/s] | stressed cells | median q/p | height at the axis [m] |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for n, (sv, ds) in enumerate(runs.items()):
+        dx, dy = float(ds.x[1] - ds.x[0]), float(ds.y[1] - ds.y[0])
+        rows = []
+        for k in range(1, len(ds.time)):
+            snap = ds.isel(time=k)
+            st, inv = heap_stress_state(ds, k), heap_involution(ds, k)
+            b = st["bulk"]
+            corners = b[1:, 1:] & b[:-1, 1:] & b[1:, :-1] & b[:-1, :-1]
+            cc = corner_curl(snap, dx, dy)
+            amax = max(float(np.abs(snap[f"distortion_{c}"].values).max()) for c in ("xx", "xy", "yx", "yy"))
+            height = dy * float((snap.volume_fraction.values[0] > 0.3).sum())
+            ratio = float(np.median(st["ratio"][st["stressed"]])) if st["stressed"].any() else float("nan")
+            rows.append(dict(t=float(ds.time[k]), central=inv["curl_rms"], corner=float(np.sqrt(np.mean(cc[corners] ** 2))),
+                             amax=amax, smooth=inv["smooth_rms"], grid=inv["osc_rms"], bulk=st["bulk_speed"],
+                             stressed=int(st["stressed"].sum()), ratio=ratio, height=height))
+        for r in rows:
+            if any(abs(r["t"] - t) < 1e-6 for t in (0.5, 1.0, 2.0)):
+                print(f"| {sv} | {r['t']:.1f} | {r['central']:.1e} / {r['corner']:.1e} | {r['amax']:.3g} | "
+                      f"{1e3 * r['smooth']:.1f} / {1e3 * r['grid']:.1f} | {1e3 * r['bulk']:.0f} | {r['stressed']} | "
+                      f"{r['ratio']:.2f} | {r['height']:.3f} |")
+        t = [r["t"] for r in rows]
+        col, lab = f"C{n}", f"s = {sv}"
+        axes[0].semilogy(t, [r["corner"] for r in rows], "o-", color=col, label=f"corners, {lab}")
+        axes[0].semilogy(t, [r["central"] for r in rows], "s--", color=col, label=f"central, {lab}")
+        axes[1].semilogy(t, [r["amax"] for r in rows], "o-", color=col, label=lab)
+        axes[2].plot(t, [1e3 * r["bulk"] for r in rows], "o-", color=col, label=lab)
+        axes[3].plot(t, [r["height"] for r in rows], "o-", color=col, label=lab)
+    axes[0].set(xlabel="t [s]", ylabel="|curl_h A| dx, rms over the bulk", title="incompatibility of A")
+    axes[1].set(xlabel="t [s]", ylabel="largest |A_ij| on the grid", title="distortion of the loose grains")
+    axes[2].set(xlabel="t [s]", ylabel="rms grain speed in the bulk [mm/s]", title="creep (ramp to 0.5 s, drag on)")
+    axes[3].set(xlabel="t [s]", ylabel="height at the axis [m]", title="heap top (cells with alpha > 0.3)")
+    for a in axes:
+        a.axvline(0.5, color="k", lw=0.5)
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return runs
 
 
 def deposits():

@@ -15,6 +15,28 @@ else:
 
 import hertzflow  # noqa: E402,F401  (float64)
 
+import jax.monitoring  # noqa: E402
+
+#: compile seconds this process loaded from the cache instead of compiling (JAX's own accounting)
+_SAVED = []
+jax.monitoring.register_event_duration_secs_listener(
+    lambda name, secs, **kw: _SAVED.append(secs) if name == "/jax/compilation_cache/compile_time_saved_sec" else None)
+
+
+def pytest_sessionfinish(session):
+    if _SAVED and os.path.isdir(os.environ["HERTZFLOW_COMPILATION_CACHE"]):
+        Path(os.environ["HERTZFLOW_COMPILATION_CACHE"], f"saved-{os.getpid()}.txt").write_text(
+            f"{len(_SAVED)} {sum(_SAVED)}")
+
+
+def pytest_terminal_summary(terminalreporter):
+    """One line: what the shared cache saved the test processes (not their subprocesses)."""
+    cache = os.environ.get("HERTZFLOW_COMPILATION_CACHE", "")
+    done = [p.read_text().split() for p in Path(cache).glob("saved-*.txt")] if os.path.isdir(cache) else []
+    if done:
+        hits, secs = sum(int(h) for h, _ in done), sum(float(s) for _, s in done)
+        terminalreporter.write_line(f"compilation cache: {hits} compiled programs loaded, {secs:.0f} s of compiling saved")
+
 
 def pytest_unconfigure(config):
     if _SESSION_CACHE and not hasattr(config, "workerinput"):

@@ -153,6 +153,8 @@ def main(argv=None):
 
     from .. import __version__
 
+    import jax
+
     # the compile times reported are XLA's, not a load from the persistent cache of an earlier run
     jax.config.update("jax_enable_compilation_cache", False)
 
