@@ -51,6 +51,7 @@ def main():
     runs = heap_gravity_ramp(FIG / "heap_gravity_ramp.png")
     heap_curl(FIG / "heap_curl.png", {k: runs[k] for k in HEAP_CURL})  # the same runs, to the end of the ramp
     heap_curl_cleaning(FIG / "heap_curl_cleaning.png", runs[HEAP_CURL[0]])  # s = 0: the 48 x 16 drag run
+    heap_cleaning_variants()
     deposits()
 
 
@@ -373,6 +374,48 @@ def heap_curl_cleaning(path, plain=None):
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return runs
+
+
+#: ``heap_cleaning_variants``: the cleaned heap (s = 0.1) with one part changed at a time
+HEAP_CLEANING_VARIANTS = {
+    "MUSCL-Hancock, s = 0.1": ["numerics.curl_cleaning=0.1"],
+    "no loose support": ["numerics.curl_cleaning=0.1", "relaxation.loose_support=false"],
+    "no loose friction": ["numerics.curl_cleaning=0.1", "relaxation.loose_friction=0"],
+    "CFL 0.4": ["numerics.curl_cleaning=0.1", "time.cfl=0.4"],
+    "Godunov (first order)": ["numerics.curl_cleaning=0.1", 'numerics.reconstruction="godunov"'],
+    "Godunov, s = 0": ['numerics.reconstruction="godunov"'],
+    "Godunov, 96 x 32": ["numerics.curl_cleaning=0.1", 'numerics.reconstruction="godunov"', "grid.cells=[96,32]"],
+}
+
+
+def heap_cleaning_variants():
+    """The table of docs/piles.md: the gravity-ramp heap (drag on, 48 x 16, 2 s) in the variants of
+    ``HEAP_CLEANING_VARIANTS``, and the stress ratio against depth below the surface in the last one
+    (about 15 minutes on 2 cores)."""
+    case, _ = _pile_material()
+    variant = next(v["set"] for v in case["piles"]["variant"] if v["name"] == HEAP_RAMP_VARIANT)
+    case = {k: v for k, v in case.items() if k not in ("study", "piles")}
+    print("| variant | bulk speed [mm/s] | smooth / grid-scale [mm/s] | stressed cells | height at the axis [m] |")
+    print("|---|---|---|---|---|")
+    for label, sets in HEAP_CLEANING_VARIANTS.items():
+        ds = run(case, variant + ["time.end=2.0", "time.outputs=20"] + sets)
+        k = len(ds.time) - 1
+        st, inv = heap_stress_state(ds, k), heap_involution(ds, k)
+        dy = float(ds.y[1] - ds.y[0])
+        height = dy * float((ds.isel(time=k).volume_fraction.values[0] > 0.3).sum())
+        print(f"| {label} | {1e3 * st['bulk_speed']:.1f} | {1e3 * inv['smooth_rms']:.1f} / {1e3 * inv['osc_rms']:.1f} | "
+              f"{int(st['stressed'].sum())} | {height:.3f} |")
+    stressed, ratio = st["stressed"], st["ratio"]
+    depth = np.full(stressed.shape, -1)
+    for i in range(stressed.shape[0]):
+        rows = np.flatnonzero(stressed[i])
+        if rows.size:
+            depth[i, : rows.max() + 1] = rows.max() - np.arange(rows.max() + 1)
+    for d in (0, 1, 2, 3, 5, 8, 12):
+        m = stressed & (depth == d)
+        if m.any():
+            print(f"{label}, {d} cells below the surface: median q/p {np.median(ratio[m]):.2f}, "
+                  f"above 0.55: {(ratio[m] > 0.55).mean():.0%}, speed {1e3 * np.sqrt(np.mean(st['speed'][m] ** 2)):.1f} mm/s")
 
 
 def deposits():
