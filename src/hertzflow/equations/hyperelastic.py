@@ -449,8 +449,9 @@ class Hyperelastic:
         ``dA_i/dt = -nu curl(curl A_i)`` diffuses the incompatible part of the distortion,
         ``c_jk = dA_ik/dx_j - dA_ij/dx_k``: ``dc/dt = nu lap(c)``, and leaves a gradient
         ``A_i = grad X_i`` alone (a parabolic curl cleaning, the counterpart of the parabolic
-        divergence cleaning of MHD: Dedner et al., J. Comput. Phys. 175 (2002) 645-673; for the
-        distortion, Dumbser et al., J. Comput. Phys. 348 (2017) 298-342, clean its curl with GLM).
+        divergence cleaning of MHD, Dedner et al., J. Comput. Phys. 175 (2002) 645-673; the
+        hyperbolic (GLM) cleaning of curl involutions is Dumbser, Fambri, Gaburro and Reinarz,
+        J. Comput. Phys. 404 (2020) 109088).
         Discretely ``c_jk`` lives on the cell edges (corners in 2D), from differences across
         ``j`` and ``k`` averaged along the other: a discrete gradient of node values has
         ``c = 0`` exactly and is not changed.  Zero in 1D.
