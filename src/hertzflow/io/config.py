@@ -161,7 +161,8 @@ class NumericsConfig(_Strict):
         0.0,
         description="granular model in 2D/3D: parabolic cleaning of the involution curl A = 0, dA_i/dt = "
         "-nu curl curl A_i (each row of the distortion), given as the diffusion number nu dt / h^2 of a step "
-        "(h: the smallest cell size; stable up to 0.5 in 2D, 0.25 in 3D); it damps the incompatible part of A and leaves a gradient unchanged (0: off)",
+        "(h: the smallest cell size; stable up to 0.5 in 2D, 0.25 in 3D); it damps the incompatible part of A "
+        "and leaves a gradient unchanged (0: off)",
     )
     vacuum_fraction: Annotated[float, Field(ge=0, lt=0.01)] = Field(
         0.0,
