@@ -333,7 +333,7 @@ def heap_curl_cleaning(path, plain=None):
             run(case, variant + ["time.end=2.0", "time.outputs=20", f"numerics.curl_cleaning={s}"])
             for s in HEAP_CLEANING}
     fig, axes = plt.subplots(1, 4, figsize=(19, 4))
-    print("| s | t [s] | `curl_h(A) dx`: central / corners, rms | largest `|A_ij|` | speed: smooth / grid-scale, "
+    print("| s | t [s] | `curl_h(A) dx`: central / corners, rms | largest abs(A_ij) | speed: smooth / grid-scale, "
           "rms [mm/s] | bulk speed [mm/s] | stressed cells | median q/p | height at the axis [m] |")
     print("|---|---|---|---|---|---|---|---|---|")
     for n, (sv, ds) in enumerate(runs.items()):
