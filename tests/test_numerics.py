@@ -246,13 +246,15 @@ def test_3d_conservation_periodic():
 @pytest.mark.parametrize("base, over", [
     ("sod", ["grid.lower=[0.0, 0.0]", "grid.upper=[1.0, 1.0]", "grid.cells=[37, 4]"]),
     ("ballast_track_2d", ["grid.cells=[36, 8]"]),  # granular at rest, gravity along y, sleeper faces
-    ("shear_band_2d", ["grid.cells=[40, 6]"]),  # granular in motion
+    # granular in motion, its distortion seeded with grid-scale noise that the curl cleaning acts on
+    ("shear_band_2d", ["grid.cells=[40, 6]", "numerics.curl_cleaning=0.25"]),
     ("riemann_1d", ["grid.lower=[-20.0, 0.0, 0.0]", "grid.upper=[10.0, 10.0, 10.0]", "grid.cells=[35, 4, 4]",
                     "initial.right.volume_fraction=0.605"]),
 ])
 def test_strips_give_the_one_pass_result(base, over):
     """``numerics.strip_cells``: the step computed strip by strip along x (two whole strips of
-    16 rows and a remainder) gives the one-pass state to round-off."""
+    16 rows and a remainder) gives the one-pass state to round-off (with ``numerics.curl_cleaning``,
+    whose corner curls reach across the strip edges, on a distortion with noise of 1e-3)."""
     from hertzflow.cases import EXAMPLES
     from hertzflow.numerics.loop import advance
     from hertzflow.numerics.step import strip_rows
@@ -261,6 +263,9 @@ def test_strips_give_the_one_pass_result(base, over):
     for cells in (0, 1):
         sim = Simulation.from_case(EXAMPLES / f"{base}.toml", over + [f"numerics.strip_cells={cells}"])
         q0 = sim.initial_state()
+        if sim.scheme.curl_on:
+            noise = 1e-3 * np.random.default_rng(5).standard_normal(q0[1 + sim.eq.dim:].shape)
+            q0 = q0.at[1 + sim.eq.dim:].add(noise)
         assert strip_rows(sim.scheme, q0.shape[1:]) == (16 if cells else 0)
         dx = tuple(jnp.asarray(v, sim.dtype) for v in sim.grid.dx)
         speed = max(float(jnp.max(sim.eq.max_speed(q0, a))) for a in range(sim.eq.dim))
