@@ -209,11 +209,17 @@ def heap_stress_state(ds, k):
 HEAP_CURL = ("ramp 0.5 s + drag, 48 x 16", "ramp 0.5 s + drag, 96 x 32")
 
 
-def _heap_ramp_runs(labels):
-    """The runs of ``HEAP_RAMP`` named in ``labels``, to 2 s (the fine grid to 0.5 s)."""
+def _heap_ramp_case():
+    """``(case, overrides)``: pile_stability_2d without its study keys, and the overrides of
+    ``HEAP_RAMP_VARIANT``."""
     case, _ = _pile_material()
     variant = next(v["set"] for v in case["piles"]["variant"] if v["name"] == HEAP_RAMP_VARIANT)
-    case = {k: v for k, v in case.items() if k not in ("study", "piles")}
+    return {k: v for k, v in case.items() if k not in ("study", "piles")}, variant
+
+
+def _heap_ramp_runs(labels):
+    """The runs of ``HEAP_RAMP`` named in ``labels``, to 2 s (the fine grid to 0.5 s)."""
+    case, variant = _heap_ramp_case()
     return {k: run(case, HEAP_RAMP[k](variant + ["time.end=2.0", "time.outputs=20"])) for k in labels}
 
 
@@ -326,9 +332,7 @@ def heap_curl_cleaning(path, plain=None):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    case, _ = _pile_material()
-    variant = next(v["set"] for v in case["piles"]["variant"] if v["name"] == HEAP_RAMP_VARIANT)
-    case = {k: v for k, v in case.items() if k not in ("study", "piles")}
+    case, variant = _heap_ramp_case()
     runs = {s: plain if s == 0.0 and plain is not None else
             run(case, variant + ["time.end=2.0", "time.outputs=20", f"numerics.curl_cleaning={s}"])
             for s in HEAP_CLEANING}
@@ -392,9 +396,7 @@ def heap_cleaning_variants():
     """The table of docs/piles.md: the gravity-ramp heap (drag on, 48 x 16, 2 s) in the variants of
     ``HEAP_CLEANING_VARIANTS``, and the stress ratio against depth below the surface in the last one
     (about 15 minutes on 2 cores)."""
-    case, _ = _pile_material()
-    variant = next(v["set"] for v in case["piles"]["variant"] if v["name"] == HEAP_RAMP_VARIANT)
-    case = {k: v for k, v in case.items() if k not in ("study", "piles")}
+    case, variant = _heap_ramp_case()
     print("| variant | bulk speed [mm/s] | smooth / grid-scale [mm/s] | stressed cells | height at the axis [m] |")
     print("|---|---|---|---|---|")
     for label, sets in HEAP_CLEANING_VARIANTS.items():

@@ -375,19 +375,20 @@ def _compatible_pulse():
     return sim, eq.to_conserved(jnp.asarray(w0))
 
 
-def _advance_pulse(sim, q0, scheme=None):
+def _advance_pulse(sim, q0, scheme=None, start=0.0, stop=T_END):
+    """The compiled loop from ``start`` to ``stop`` on the periodic grid of ``_pair_sim``: its result dict."""
     from hertzflow.numerics.loop import advance
 
     dx = tuple(jnp.asarray(v, jnp.float64) for v in sim.grid.dx)  # as Simulation.run: the compiled loop is reused
-    out = advance(scheme or sim.scheme, sim.eq, sim.faces, q0, 0.0, T_END, 10000, dx, 1e-12 * T_END)
+    out = advance(scheme or sim.scheme, sim.eq, sim.faces, q0, start, stop, 10000, dx, 1e-12 * T_END)
     assert int(out["status"]) == 1
-    return out["q"]
+    return out
 
 
 @pytest.fixture(scope="module")
 def pulse():
     sim, q0 = _compatible_pulse()
-    return sim, q0, _advance_pulse(sim, q0)
+    return sim, q0, _advance_pulse(sim, q0)["q"]
 
 
 def _distortion(eq, q):
@@ -454,7 +455,7 @@ def test_curl_cleaning_holds_the_involution_and_not_the_waves(pulse):
     sim, q0, plain = pulse
     scheme = dataclasses.replace(sim.scheme, curl_cleaning=0.25)
     assert scheme.curl_on and not sim.scheme.curl_on
-    clean = _advance_pulse(sim, q0, scheme)
+    clean = _advance_pulse(sim, q0, scheme)["q"]
     eq = sim.eq
     drift, drift0 = _curl_ratio(_distortion(eq, clean), H_1D), _curl_ratio(_distortion(eq, plain), H_1D)
     # measured (s = 0.25): drift 0.0100 against 0.0136; density change 5.9e-4 of the waves' amplitude
@@ -480,13 +481,9 @@ def test_curl_cleaning_damps_a_grid_scale_incompatibility_at_its_exact_rate(puls
     zero = 0 * rho
     q0 = jnp.asarray(np.stack([rho, zero, zero, axx, axy, zero, iso + zero]))
     scheme = dataclasses.replace(sim.scheme, curl_cleaning=s)
-    from hertzflow.numerics.loop import advance
-
-    dx = tuple(jnp.asarray(v, jnp.float64) for v in sim.grid.dx)
     q, n = q0, 0
     for stop in (1, 2, 3):  # nothing limits the step: one step per call
-        out = advance(scheme, eq, sim.faces, q, (stop - 1) * T_END, stop * T_END, 10000, dx, 1e-12 * T_END)
-        assert int(out["status"]) == 1
+        out = _advance_pulse(sim, q, scheme, (stop - 1) * T_END, stop * T_END)
         q, n = out["q"], n + int(out["steps"])
     assert n == 3
     q = np.asarray(q)
