@@ -157,9 +157,9 @@ print(jax.config.jax_compilation_cache_dir, len(hits))
 
 
 def test_a_case_run_again_in_a_new_process_loads_its_compiled_loop_from_the_cache(tmp_path):
-    """``HERTZFLOW_COMPILATION_CACHE`` (default ``$XDG_CACHE_HOME/hertzflow/jax``): the first process compiles and stores the run's programs, a second
-    one loads them (JAX's cache-hit events); ``0`` switches the cache off, and a user's own
-    ``JAX_COMPILATION_CACHE_DIR`` is kept."""
+    """``HERTZFLOW_COMPILATION_CACHE`` (default ``$XDG_CACHE_HOME/hertzflow/jax``): the first process
+    compiles and stores the run's programs, a second one loads them (JAX's cache-hit events); ``0``
+    switches the cache off, and a user's own ``JAX_COMPILATION_CACHE_DIR`` is kept."""
     import os
 
     case = str(EXAMPLES / "riemann_1d.toml")
