@@ -483,12 +483,12 @@ class Hyperelastic:
                     c[j, k] = avg(diff(b[k], j), k) - avg(diff(b[j], k), j)
             for l in range(d):
                 # dA_il/dt = -(curl curl A_i)_l = sum_j d_j c_jl
-                t = 0.0
+                t = out[0]  # zeros (and the result in 1D, where there is no curl)
                 for j in range(d):
                     if j != l:
                         cjl = c[j, l] if j < l else -c[l, j]
                         t = t + crop(avg(diff(cjl, j), l), skip=(j, l))
-                out.append(t if d > 1 else out[0])
+                out.append(t)
         return jnp.stack(out)
 
     # -- irreversibility: relaxation of the distortion (model.md section 2) ------
