@@ -73,6 +73,30 @@ def test_layer_at_rest_2d_granular():
     assert float(ds["non_hyperbolic"].isel(time=-1).max()) == 0.0
 
 
+@pytest.mark.parametrize("wb", [True, False])
+def test_layer_at_rest_2d_granular_first_order_acoustic(wb):
+    """``reconstruction = 'godunov'`` with the acoustic flux: the hydrostatic jump between cell centres,
+    ``-rho g dx``, is a stationary wave of the flux (numerics.well_balanced), and the layer stays at rest
+    (measured 2e-9 m/s after 1 s).  Without it the grains do not move either, but every cell keeps the
+    velocity ``-g dx / (2 c)`` whose impedance term cancels the hydrostatic jump in the face velocity
+    ``u*`` (measured -3.5e-4 m/s, ``c`` = 355 m/s): a velocity that moves no grain, which the kinetic
+    energy of a deposit never loses (docs/piles.md)."""
+    case = layer_case("granular", dim=2, cells=20)
+    case["numerics"].update(reconstruction="godunov", flux="acoustic", well_balanced=wb)
+    ds = hertzflow.run(case)
+    assert ds.attrs["status"] == "completed"
+    a0, a1 = ds["volume_fraction"].isel(time=0).values, ds["volume_fraction"].isel(time=-1).values
+    if wb:
+        assert grain_speed(ds) < 1e-6
+        assert np.max(np.abs(a1 - a0)) < 1e-9
+    else:
+        last = ds.isel(time=-1, x=0, y=slice(2, 12))  # the bulk, away from the walls
+        v, c = last.velocity_y.values, last.sound_speed.values
+        np.testing.assert_allclose(v, -9.81 * float(ds.y[1] - ds.y[0]) / (2 * c), rtol=0.05)
+        assert np.max(np.abs(a1 - a0)) < 1e-4  # measured 1.1e-5: the grains hardly move
+    assert abs(ds.attrs["vacuum_mass_added_relative"]) < 1e-6
+
+
 def test_enthalpy_inverse_and_derivative():
     m = HertzMaterial.from_grains(**BALLAST)
     rho_c = m.critical_density
@@ -152,3 +176,29 @@ def test_gravity_ramp_loads_a_stress_free_layer_into_the_equilibrium_of_full_gra
     assert np.max(np.abs(last.velocity_y.values[bulk])) < 1e-3
     assert abs(ds.attrs["vacuum_mass_added_relative"]) < 1e-6
     assert float(rho.sum() * dy) == pytest.approx(0.4 * 0.6 * 2700.0, rel=1e-6)  # the stress-free layer's mass
+
+
+def test_curl_cleaning_leaves_a_column_loaded_by_the_gravity_ramp_as_it_is():
+    """``numerics.curl_cleaning`` acts on the grains in contact and on the loose ones each among
+    themselves, not across the free surface, where ``A`` jumps to that of the vacuum above.  The column
+    of the gravity-ramp test (compatible: ``A = diag(s, s_y(y))``), with yield relaxation, cleaned at
+    ``s = 0.25`` and run to 1.5 s, keeps its uniaxial state: stress ratio ``q/p`` 0.02-0.06 below the
+    surface, within 0.002 of the run without cleaning.  Cleaning across the surface (where the yield
+    relaxation of the dilute cells above, whose distortion means nothing, makes ``A`` jump) gave
+    0.16-0.22 and a column stretched by 1.5 % (in the pile case: 0.5, the friction peak,
+    docs/piles.md)."""
+    case = layer_case("granular", dim=2, cells=20, end=1.5)
+    case["material"]["young_modulus"] = 5.0e7
+    case["initial"].update(profile="uniform", volume_fraction=0.6)
+    case["preparation"] = dict(gravity_ramp=0.3, damping_time=0.02, until=0.5)
+    case["relaxation"] = dict(loose_support=True, model="yield")
+    case["numerics"].update(flux="acoustic", curl_cleaning=0.25)
+    ds = hertzflow.run(case)
+    assert ds.attrs["status"] == "completed"
+    last = ds.isel(time=-1, x=0)
+    bulk = np.flatnonzero(last.volume_fraction.values > 0.6)[2:-3]
+    sxx, syy, sxy = (last[f"stress_{c}"].values[bulk] for c in ("xx", "yy", "xy"))
+    ratio = np.sqrt(((sxx - syy) / 2) ** 2 + sxy ** 2) / (-(sxx + syy) / 2)
+    assert len(bulk) >= 10 and np.all(ratio < 0.1), ratio
+    stretch = last.distortion_yy.values[bulk] / last.distortion_xx.values[bulk]
+    assert np.all(np.abs(stretch - 1.0) < 0.01), stretch

@@ -73,7 +73,7 @@ def well_balanced_axes(cfg: C.CaseConfig) -> tuple:
     """Axes with gravity that get the hydrostatic reconstruction (``numerics.well_balanced``)."""
     n, m = cfg.numerics, cfg.material
     applies = (not isinstance(m, C.IdealGasMaterialConfig) and m.energy == "barotropic"
-               and n.reconstruction == "muscl-hancock")
+               and (n.reconstruction == "muscl-hancock" or n.flux == "acoustic"))
     if n.well_balanced is False or not applies:
         return ()
     axes = tuple(a for a, v in enumerate(cfg.physics.gravity) if v != 0.0)

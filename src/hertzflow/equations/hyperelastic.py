@@ -314,7 +314,7 @@ class Hyperelastic:
                 out.append(Au if j == axis else zero)
         return _pack(q, out)
 
-    def acoustic_flux(self, ql, qr, axis: int):
+    def acoustic_flux(self, ql, qr, axis: int, balance=None):
         """Godunov-type flux from the acoustic (traction-velocity) Riemann problem of each face.
 
         Impedances ``Z_k = rho_k (max(c_L, c_R) + |u_nR - u_nL|)`` (``c``: each side's fastest
@@ -335,6 +335,15 @@ class Hyperelastic:
         distortion at the acoustic speed.  A traction-free vacuum side (``Z_R = 0``) gives the
         free-surface condition ``t* = 0``.  Two loose cells (``c = 0``) collide with the
         momentum flux of a pressureless gas.
+
+        ``balance``: the traction jump ``t_R - t_L`` of the static equilibrium across each face
+        (``-rho g_axis dx`` for first-order faces along gravity, ``numerics.well_balanced``),
+        a stationary wave of the Riemann problem (Desveaux, Zenk, Berthon & Klingenberg, Int. J.
+        Numer. Meth. Fluids 81 (2016); Chalons, Kestener, Kokh & Stauffert, Commun. Math. Sci. 15
+        (2017)): ``u*`` sees only the jump beyond it, and the face traction is the mean of the two
+        one-sided ones, ``t*_R = t*_L + balance``.  A column at rest in that equilibrium then has
+        ``u* = 0`` at every face: without it, the cells of a resting layer keep the velocity
+        ``-g dx / (2 c)`` that cancels the hydrostatic jump in ``u*`` (docs/piles.md).
         """
         d = self.dim
 
@@ -357,8 +366,12 @@ class Hyperelastic:
         # Z_L u_L underflow for tiny impedances and velocities, the weights do not (u* = u for q_L = q_R)
         wL = jnp.where(ok, ZL / safe, 0.5)
         wR = 1.0 - wL
+        if balance is not None:  # the equilibrium's own jump is no wave
+            tR = [tR[i] - balance if i == axis else tR[i] for i in range(d)]
         us = [wL * uL[i] + wR * uR[i] + jnp.where(ok, (tR[i] - tL[i]) / safe, 0.0) for i in range(d)]
         ts = [wR * tL[i] + wL * tR[i] + ZL * wR * (uR[i] - uL[i]) for i in range(d)]
+        if balance is not None:  # (t*_L + t*_R) / 2
+            ts[axis] = ts[axis] + 0.5 * balance
         un = us[axis]
         left = un > 0.0
 
@@ -442,7 +455,11 @@ class Hyperelastic:
         return jnp.stack(out)
 
     # -- curl cleaning --------------------------------------------------------
-    def curl_diffusion(self, w, dx, ng):
+    def in_contact(self, w):
+        """Cells whose grains are in contact (positive overlap), from primitive (or conserved) states."""
+        return self.material.overlap(thermo.specific_volume(w[0]), self.distortion(w)) > 0.0
+
+    def curl_diffusion(self, w, dx, ng, contact=None):
         """``-curl curl A_i`` (each row ``A_i`` of the distortion) over the interior, from padded
         primitive states ``w``: the operator of ``numerics.curl_cleaning``.
 
@@ -455,6 +472,15 @@ class Hyperelastic:
         Discretely ``c_jk`` lives on the cell edges (corners in 2D), from differences across
         ``j`` and ``k`` averaged along the other: a discrete gradient of node values has
         ``c = 0`` exactly and is not changed.  Zero in 1D.
+
+        ``contact`` (padded cells, optional; the scheme passes ``self.in_contact``): the curls are
+        kept only on edges whose cells are all in contact or all out of contact, ``-C^T M C``
+        (still zero on gradients, and no less stable).  The grains in contact and the loose or
+        dilute ones are cleaned each among themselves, not across the free surface: there ``A``
+        jumps to that of the cells beyond, which no deformation of the grains made (the
+        distortion of energy-free cells is carried by their flux alone and drifts from their
+        density), and cleaning that jump moves it into the grains.  Measured: a column under the
+        gravity ramp stretched by 5 % and its bulk driven to the friction peak (docs/piles.md).
         """
         d = self.dim
         n = [w.shape[a + 1] - 2 * ng for a in range(d)]
@@ -466,6 +492,9 @@ class Hyperelastic:
         def avg(f, a):
             return 0.5 * (jax.lax.slice_in_dim(f, 1, f.shape[a], axis=a)
                           + jax.lax.slice_in_dim(f, 0, f.shape[a] - 1, axis=a))
+
+        def both(f, a):  # the mask on the half points along a: both cells in the body
+            return (jax.lax.slice_in_dim(f, 1, f.shape[a], axis=a) & jax.lax.slice_in_dim(f, 0, f.shape[a] - 1, axis=a))
 
         def crop(f, skip):  # centre positions 1 .. N-2 on the axes not in skip, then the interior
             for b in range(d):
@@ -481,6 +510,9 @@ class Hyperelastic:
             for j in range(d):
                 for k in range(j + 1, d):  # c_jk, staggered along j and k
                     c[j, k] = avg(diff(b[k], j), k) - avg(diff(b[j], k), j)
+                    if contact is not None:
+                        same = both(both(contact, j), k) | both(both(~contact, j), k)
+                        c[j, k] = jnp.where(same, c[j, k], 0.0)
             for l in range(d):
                 # dA_il/dt = -(curl curl A_i)_l = sum_j d_j c_jl
                 t = out[0]  # zeros (and the result in 1D, where there is no curl)

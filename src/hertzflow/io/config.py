@@ -148,8 +148,9 @@ class NumericsConfig(_Strict):
     well_balanced: Literal["auto"] | bool = Field(
         "auto",
         description="hydrostatic reconstruction and well-balanced gravity, so that grains at rest under gravity "
-        "stay at rest (barotropic hertz and granular materials, MUSCL-Hancock); 'auto': on where it applies, "
-        "along gravity axes that are not periodic",
+        "stay at rest (barotropic hertz and granular materials, MUSCL-Hancock; with reconstruction = 'godunov' "
+        "and flux = 'acoustic': the hydrostatic jump as a stationary wave of the flux); 'auto': on where it "
+        "applies, along gravity axes that are not periodic",
     )
     distortion: Literal["conservative", "gpr"] = Field(
         "conservative",
@@ -605,10 +606,12 @@ class CaseConfig(_Strict):
                         f"[{self.grid.lower[a]}, {self.grid.upper[a]}]"
                     )
         if self.numerics.well_balanced is True:
-            ok = not gas and self.material.energy == "barotropic" and self.numerics.reconstruction == "muscl-hancock"
+            n = self.numerics
+            ok = not gas and self.material.energy == "barotropic" and (n.reconstruction == "muscl-hancock"
+                                                                        or n.flux == "acoustic")
             if not ok:
                 raise ValueError("numerics.well_balanced = true: needs a barotropic hertz or granular material and "
-                                 "reconstruction = 'muscl-hancock'")
+                                 "reconstruction = 'muscl-hancock' (or 'godunov' with flux = 'acoustic')")
         if self.numerics.vacuum_fraction > 0 and gas:
             raise ValueError("numerics.vacuum_fraction: only for granular materials (hertz or granular)")
         pr = self.preparation

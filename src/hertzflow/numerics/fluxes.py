@@ -56,6 +56,7 @@ def hll(eq, ql, qr, axis):
 
 
 @register_flux("acoustic")
-def acoustic(eq, ql, qr, axis):
-    """The acoustic (traction-velocity) Godunov flux of the granular model (``Hyperelastic.acoustic_flux``)."""
-    return eq.acoustic_flux(ql, qr, axis)
+def acoustic(eq, ql, qr, axis, balance=None):
+    """The acoustic (traction-velocity) Godunov flux of the granular model (``Hyperelastic.acoustic_flux``);
+    ``balance``: the equilibrium traction jump across each face (well-balanced first-order faces)."""
+    return eq.acoustic_flux(ql, qr, axis, balance)

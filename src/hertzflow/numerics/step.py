@@ -182,7 +182,7 @@ def _divergence(scheme, eq, w, dt, dx, q=None, kinds=None):
     if scheme.curl_on:  # nu = s h^2 / dt: the update adds s h^2 (-curl curl A)
         h = functools.reduce(jnp.minimum, dx)
         nu = jnp.where(dt > 0.0, scheme.curl_cleaning * h * h / jnp.where(dt > 0.0, dt, 1.0), 0.0)
-        rhs = rhs + nu * eq.curl_diffusion(w, dx, GHOSTS)
+        rhs = rhs + nu * eq.curl_diffusion(w, dx, GHOSTS, contact=eq.in_contact(w))
     return rhs, q_half
 
 
@@ -194,13 +194,19 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
 
     if scheme.reconstruction == "godunov":
         # faces between padded cells ng-1 .. n+ng along each axis
+        balanced = scheme.well_balanced if eq.gravity_on else ()
+        kinds = kinds or ((None, None),) * dim
         rhs = 0.0
         for a in range(dim):
             wa = _crop(w, dim, a, ng, ng)
             qa = eq.to_conserved(_sl(wa, a, ng - 1, n_pad[a] - ng + 1))
             ql = _sl(qa, a, 0, qa.shape[a + 1] - 1)
             qr = _sl(qa, a, 1, qa.shape[a + 1])
-            f = numflux(eq, ql, qr, a)
+            if a in balanced:
+                f, extra = _balanced_faces(scheme, eq, numflux, ql, qr, a, dx[a], kinds[a])
+                rhs = rhs + extra
+            else:
+                f = numflux(eq, ql, qr, a)
             rhs = rhs - (_sl(f, a, 1, f.shape[a + 1]) - _sl(f, a, 0, f.shape[a + 1] - 1)) / dx[a]
         return rhs, eq.to_conserved(_crop(w, dim, -1, ng, ng)) if eq.gravity_on else None
 
@@ -261,6 +267,42 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
 MIRRORING = _wb.MIRRORING
 
 
+def _balanced_faces(scheme, eq, numflux, ql, qr, a, h, kinds):
+    """Well-balanced first-order faces along gravity axis ``a`` (acoustic flux, ``numerics.well_balanced``).
+
+    Cell centres are ``h`` apart, so a column at rest has the traction jump ``J = -rho_f g_a h``
+    across each face (``rho_f``: the mean of its two cells).  The acoustic flux takes ``J`` as a
+    stationary wave (``Hyperelastic.acoustic_flux``), on faces with grains in contact on either
+    side; and the weight is taken where those faces carry it: each face of a cell contributes
+    half a cell of gravity, ``-J/(2h)`` where it carries a jump, ``rho g_a / 2`` where not.  At a
+    mirroring wall (whose ghost mirrors the potential, no jump) the wall carries the half cell
+    between itself and the centre of a cell in contact.  A discrete column with these jumps at
+    rest is then an exact steady state.  Returns ``(flux, extra source)``: the source beyond
+    ``rho g`` of ``gravity_source``.
+    """
+    g = eq.gravity[a]
+    n_f = ql.shape[a + 1]
+    at = lambda k: (jnp.arange(n_f) == k).reshape([-1 if b == a else 1 for b in range(ql.ndim - 1)])  # noqa: E731
+    lower, upper = (k in MIRRORING for k in kinds)
+    wall = (at(0) & lower) | (at(n_f - 1) & upper)
+    contact = eq.in_contact(ql) | eq.in_contact(qr)
+    applied = contact & ~wall
+    jump = jnp.where(applied, -0.5 * (ql[0] + qr[0]) * g * h, 0.0)
+    f = numflux(eq, ql, qr, a, balance=jump)
+    # the wall's half cell: t = t_cell + rho g h / 2 at a lower wall, - rho g h / 2 at an upper one
+    rho_cell = jnp.where(at(0), qr[0], ql[0])
+    half = jnp.where(wall & contact, 0.5 * rho_cell * g * h, 0.0) * jnp.where(at(0), -1.0, 1.0)
+    f = f.at[1 + a].add(half)
+    # the weight where the faces carry it, minus the rho g that gravity_source adds
+    cells = lambda x, k: jax.lax.slice_in_dim(x, k, n_f - 1 + k, axis=a)  # noqa: E731 (face k below/above)
+    rho = cells(qr[0], 0)  # the interior cells along a
+    carried = -jump / h  # rho_f g where applied
+    lo, hi, lo_on, hi_on = cells(carried, 0), cells(carried, 1), cells(applied, 0), cells(applied, 1)
+    extra = 0.5 * (jnp.where(lo_on, lo - rho * g, 0.0) + jnp.where(hi_on, hi - rho * g, 0.0))
+    out = jnp.zeros((ql.shape[0],) + rho.shape, ql.dtype).at[1 + a].set(extra)
+    return f, out
+
+
 def mirror_gravity(eq, qc, pred, dt, kinds):
     """Ghost cells of a wall or piston mirror the interior, so they must feel mirrored
     gravity too: else both face states of the wall face fall with ``dt g / 2`` after the
@@ -303,7 +345,7 @@ def _held(scheme, eq, q):
 
 def gravity_source(scheme, eq, q, kinds, dx):
     """The source of interior states ``q``: ``eq.source``, well-balanced along ``scheme.well_balanced``."""
-    if not scheme.well_balanced:
+    if not scheme.well_balanced or scheme.reconstruction == "godunov":  # Godunov: in its faces
         return _hold_vacuum(scheme, eq, q, eq.source(q))
     ng = GHOSTS
     phis = [_wb.potentials(eq, a, q.shape[a + 1], ng, ng + q.shape[a + 1], ng, kinds[a], dx[a], q.dtype)
