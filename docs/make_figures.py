@@ -52,18 +52,25 @@ def main():
     heap_curl(FIG / "heap_curl.png", {k: runs[k] for k in HEAP_CURL})  # the same runs, to the end of the ramp
     heap_curl_cleaning(FIG / "heap_curl_cleaning.png", runs[HEAP_CURL[0]])  # s = 0: the 48 x 16 drag run
     heap_cleaning_variants()
+    resting_velocity_and_surface_cleaning(FIG / "resting_velocity.png")
     deposits()
 
 
-def layer_at_rest(path):
-    """The 1D layer of tests/test_well_balanced.py over 1 s, with and without well-balancing."""
+def _well_balanced_tests():
+    """tests/test_well_balanced.py as a module (its layer cases)."""
     import importlib.util
-
-    import matplotlib.pyplot as plt
 
     spec = importlib.util.spec_from_file_location("twb", ROOT / "tests" / "test_well_balanced.py")
     twb = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(twb)
+    return twb
+
+
+def layer_at_rest(path):
+    """The 1D layer of tests/test_well_balanced.py over 1 s, with and without well-balancing."""
+    import matplotlib.pyplot as plt
+
+    twb = _well_balanced_tests()
     fig, ax = plt.subplots(figsize=(7, 3.5))
     for wb, label in ((True, "well-balanced"), (False, "standard MUSCL-Hancock")):
         c = twb.layer_case(wb=wb)
@@ -390,6 +397,101 @@ HEAP_CLEANING_VARIANTS = {
     "Godunov, s = 0": ['numerics.reconstruction="godunov"'],
     "Godunov, 96 x 32": ["numerics.curl_cleaning=0.1", 'numerics.reconstruction="godunov"', "grid.cells=[96,32]"],
 }
+
+
+def resting_velocity_and_surface_cleaning(path):
+    """Three measurements of docs/piles.md, "Velocities that move no grain" (about 5 minutes on 2 cores):
+    (a) the granite layer of tests/test_well_balanced.py at 1 s with first-order acoustic faces, with and
+    without the stationary hydrostatic wave, against ``-g dy / (2 c)``; (b) the gravity-ramp column of the
+    curl-cleaning test at 1.5 s: ``q/p`` without cleaning, with it, and with the curls cleaned across the
+    free surface too (the operator before 2026-12-17 night, by declaring every cell in contact); (c) the
+    gravity-ramp heap (``HEAP_RAMP_VARIANT``) with well-balanced first-order acoustic faces and no
+    cleaning, to 8 s: bulk speed, median ``q/p`` and height at the axis.  Prints (c)'s table."""
+    import contextlib
+
+    import jax
+    import jax.numpy as jnp
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hertzflow.equations.hyperelastic import Hyperelastic
+
+    twb = _well_balanced_tests()
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.2))
+    ax = axes[0]
+    for wb, style in ((False, "o-"), (True, "s-")):
+        case = twb.layer_case("granular", dim=2, cells=20)
+        case["numerics"].update(reconstruction="godunov", flux="acoustic", well_balanced=wb)
+        last = run(case).isel(time=-1, x=0)
+        grains = last.volume_fraction.values > 0.3
+        y = last.y.values[grains]
+        ax.plot(1e3 * last.velocity_y.values[grains], y, style, ms=3,
+                label=f"cell velocity, {'stationary hydrostatic wave' if wb else 'plain acoustic faces'}")
+        if not wb:
+            dy = float(last.y[1] - last.y[0])
+            ax.plot(-1e3 * 9.81 * dy / (2 * last.sound_speed.values[grains]), y, "k:", label="-g dy / (2 c)")
+    ax.set_xlabel("vertical velocity after 1 s [mm/s]")
+    ax.set_ylabel("y [m]")
+    ax.set_title("granite layer at rest, first-order acoustic faces (4 x 20 cells)", fontsize=9)
+    ax.legend(fontsize=7)
+
+    @contextlib.contextmanager
+    def across_the_surface():  # jitted loops traced with the real in_contact must not be reused
+        keep = Hyperelastic.in_contact
+        Hyperelastic.in_contact = lambda self, w: jnp.ones(w.shape[1:], bool)
+        jax.clear_caches()
+        try:
+            yield
+        finally:
+            Hyperelastic.in_contact = keep
+            jax.clear_caches()
+
+    ax = axes[1]
+    for label, s, ctx in (("no cleaning", 0.0, contextlib.nullcontext), ("curl cleaning s = 0.25", 0.25, contextlib.nullcontext),
+                          ("cleaned across the free surface", 0.25, across_the_surface)):
+        case = twb.layer_case("granular", dim=2, cells=20, end=1.5)
+        case["material"]["young_modulus"] = 5.0e7
+        case["initial"].update(profile="uniform", volume_fraction=0.6)
+        case["preparation"] = dict(gravity_ramp=0.3, damping_time=0.02, until=0.5)
+        case["relaxation"] = dict(loose_support=True, model="yield")
+        case["numerics"].update(flux="acoustic", curl_cleaning=s)
+        with ctx():
+            last = run(case).isel(time=-1, x=0)
+        sxx, syy, sxy = (last[f"stress_{c}"].values for c in ("xx", "yy", "xy"))
+        p = -(sxx + syy) / 2
+        on = p > 0
+        ax.plot(np.sqrt(((sxx - syy) / 2) ** 2 + sxy ** 2)[on] / p[on], last.y.values[on], "o-", ms=3, label=label)
+    ax.set_xlabel("stress ratio q/p at 1.5 s")
+    ax.set_title("column under the gravity ramp (yield relaxation, 4 x 20 cells)", fontsize=9)
+    ax.legend(fontsize=7)
+
+    case, variant = _heap_ramp_case()
+    ds = run(case, variant + ['numerics.reconstruction="godunov"', "time.end=8.0", "time.outputs=40"])
+    dy = float(ds.y[1] - ds.y[0])
+    rows = []
+    for k in range(1, len(ds.time)):
+        st = heap_stress_state(ds, k)
+        rows.append((float(ds.time[k]), 1e3 * st["bulk_speed"], float(np.median(st["ratio"][st["bulk"]])),
+                     dy * float((ds.volume_fraction.values[k][0] > 0.3).sum())))
+    t, speed, ratio, height = map(np.array, zip(*rows))
+    ax = axes[2]
+    ax.plot(t, speed, "o-", ms=3, label="bulk speed [mm/s]")
+    ax.plot(t, 10 * ratio, "s-", ms=3, label="10 x median q/p of the bulk")
+    ax.plot(t, 10 * height, "^-", ms=3, label="10 x height at the axis [m]")
+    ax.axhline(10 * 0.59, color="k", ls=":", lw=0.8, label="10 x friction peak 0.59")
+    ax.set_xlabel("time [s]")
+    ax.set_title("20 degree heap, gravity ramp, first-order well-balanced acoustic faces, no cleaning", fontsize=8)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    print("| t [s] | bulk speed [mm/s] | median q/p (bulk) | height at the axis [m] |")
+    print("|---|---|---|---|")
+    for r in rows:
+        if any(abs(r[0] - x) < 1e-6 for x in (1.0, 2.0, 4.0, 6.0, 8.0)):
+            print(f"| {r[0]:.0f} | {r[1]:.2f} | {r[2]:.2f} | {r[3]:.3f} |")
 
 
 def heap_cleaning_variants():

@@ -117,8 +117,9 @@ def test_heap_run_reports_its_deposit(heap):
 
 @pytest.mark.xfail(strict=True, reason="measured: no variant of the model stands a 20 degree heap: with the acoustic "
                    "flux its surface moves less than a cell in 0.5 s, but the grains creep at 0.02 m/s rms and the "
-                   "kinetic energy does not decay; the gravity-ramp heap creeps with numerics.curl_cleaning too "
-                   "(docs/piles.md)")
+                   "kinetic energy does not decay; the gravity-ramp heap with well-balanced first-order acoustic "
+                   "faces keeps its surface for 8 s but its bulk shears to the friction peak, and cleaning curl A "
+                   "makes it fail (docs/piles.md)")
 def test_heap_below_the_friction_angle_stands(heap):
     """The issue's criterion: a pile below the angle of repose stands: its surface moves < 1 cell, and it is
     at rest (kinetic energy below 1e-6 of its peak, the settling criterion of the collapse)."""
