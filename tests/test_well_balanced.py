@@ -77,11 +77,11 @@ def test_layer_at_rest_2d_granular():
 def test_layer_at_rest_2d_granular_first_order_acoustic(wb):
     """``reconstruction = 'godunov'`` with the acoustic flux: the hydrostatic jump between cell centres,
     ``-rho g dx``, is a stationary wave of the flux (numerics.well_balanced), and the layer stays at rest
-    (measured 2e-9 m/s after 1 s).  Without it the grains do not move either, but every cell keeps the
-    velocity ``-g dx / (2 c)`` whose impedance term cancels the hydrostatic jump in the face velocity
-    ``u*`` (measured -3.5e-4 m/s, ``c`` = 355 m/s): a velocity that moves no grain, which the kinetic
-    energy of a deposit never loses (docs/piles.md)."""
-    case = layer_case("granular", dim=2, cells=20)
+    (4 x 10 cells: measured 5e-9 m/s after 1 s).  Without it the grains do not move either, but every
+    cell keeps the velocity ``-g dx / (2 c)`` whose impedance term cancels the hydrostatic jump in the face
+    velocity ``u*`` (measured -7e-4 m/s, ``c`` = 355 m/s, within 2.8 % at 0.3 s): a velocity that moves no
+    grain, which the kinetic energy of a deposit never loses (docs/piles.md)."""
+    case = layer_case("granular", dim=2, cells=10, end=1.0 if wb else 0.3)
     case["numerics"].update(reconstruction="godunov", flux="acoustic", well_balanced=wb)
     ds = hertzflow.run(case)
     assert ds.attrs["status"] == "completed"
@@ -90,10 +90,10 @@ def test_layer_at_rest_2d_granular_first_order_acoustic(wb):
         assert grain_speed(ds) < 1e-6
         assert np.max(np.abs(a1 - a0)) < 1e-9
     else:
-        last = ds.isel(time=-1, x=0, y=slice(2, 12))  # the bulk, away from the walls
+        last = ds.isel(time=-1, x=0, y=slice(1, 6))  # the bulk, away from the walls
         v, c = last.velocity_y.values, last.sound_speed.values
         np.testing.assert_allclose(v, -9.81 * float(ds.y[1] - ds.y[0]) / (2 * c), rtol=0.05)
-        assert np.max(np.abs(a1 - a0)) < 1e-4  # measured 1.1e-5: the grains hardly move
+        assert np.max(np.abs(a1 - a0)) < 1e-4  # measured 1.0e-5: the grains hardly move
     assert abs(ds.attrs["vacuum_mass_added_relative"]) < 1e-6
 
 

@@ -493,7 +493,7 @@ class Hyperelastic:
             return 0.5 * (jax.lax.slice_in_dim(f, 1, f.shape[a], axis=a)
                           + jax.lax.slice_in_dim(f, 0, f.shape[a] - 1, axis=a))
 
-        def both(f, a):  # the mask on the half points along a: both cells in the body
+        def both(f, a):  # a cell mask on the half points along a: true where both cells are
             return (jax.lax.slice_in_dim(f, 1, f.shape[a], axis=a) & jax.lax.slice_in_dim(f, 0, f.shape[a] - 1, axis=a))
 
         def crop(f, skip):  # centre positions 1 .. N-2 on the axes not in skip, then the interior

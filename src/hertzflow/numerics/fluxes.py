@@ -46,11 +46,14 @@ def hll(eq, ql, qr, axis):
         lambda q: (eq.flux(q, axis), eq.signal_speeds(q, axis)), ql, qr)
     sl = jnp.minimum(jnp.minimum(sl_min, sr_min), 0.0)
     sr = jnp.maximum(jnp.maximum(sl_max, sr_max), 0.0)
-    # sl <= 0 <= sr, so this one formula covers the supersonic cases too.
+    # sl <= 0 <= sr, so this one formula covers the supersonic cases too.  In the weights
+    # sr / width and sl / width (in [0, 1]): products such as sr * F underflow for tiny speeds
+    # (loose grains moving at 1e-240 m/s), the weights do not (F(q, q) = F(q) exactly).
     width = sr - sl
     safe = jnp.where(width > 0.0, width, 1.0)
+    wr, wl = sr / safe, sl / safe
     return _map(
-        lambda a, b, l, r: jnp.where(width > 0.0, (sr * a - sl * b + sl * sr * (r - l)) / safe, 0.5 * (a + b)),
+        lambda a, b, l, r: jnp.where(width > 0.0, wr * a - wl * b + sl * wr * (r - l), 0.5 * (a + b)),
         fl, fr, ql, qr,
     )
 

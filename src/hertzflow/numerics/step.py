@@ -203,7 +203,7 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
             ql = _sl(qa, a, 0, qa.shape[a + 1] - 1)
             qr = _sl(qa, a, 1, qa.shape[a + 1])
             if a in balanced:
-                f, extra = _balanced_faces(scheme, eq, numflux, ql, qr, a, dx[a], kinds[a])
+                f, extra = _balanced_faces(eq, numflux, ql, qr, a, dx[a], kinds[a])
                 rhs = rhs + extra
             else:
                 f = numflux(eq, ql, qr, a)
@@ -267,7 +267,7 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
 MIRRORING = _wb.MIRRORING
 
 
-def _balanced_faces(scheme, eq, numflux, ql, qr, a, h, kinds):
+def _balanced_faces(eq, numflux, ql, qr, a, h, kinds):
     """Well-balanced first-order faces along gravity axis ``a`` (acoustic flux, ``numerics.well_balanced``).
 
     Cell centres are ``h`` apart, so a column at rest has the traction jump ``J = -rho_f g_a h``
