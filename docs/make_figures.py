@@ -451,12 +451,8 @@ def resting_velocity_and_surface_cleaning(path):
     ax = axes[1]
     for label, s, ctx in (("no cleaning", 0.0, contextlib.nullcontext), ("curl cleaning s = 0.25", 0.25, contextlib.nullcontext),
                           ("cleaned across the free surface", 0.25, across_the_surface)):
-        case = twb.layer_case("granular", dim=2, cells=20, end=1.5)
-        case["material"]["young_modulus"] = 5.0e7
-        case["initial"].update(profile="uniform", volume_fraction=0.6)
-        case["preparation"] = dict(gravity_ramp=0.3, damping_time=0.02, until=0.5)
-        case["relaxation"] = dict(loose_support=True, model="yield")
-        case["numerics"].update(flux="acoustic", curl_cleaning=s)
+        case = twb.ramp_column_case(1.5, model="yield")
+        case["numerics"]["curl_cleaning"] = s
         with ctx():
             last = run(case).isel(time=-1, x=0)
         sxx, syy, sxy = (last[f"stress_{c}"].values for c in ("xx", "yy", "xy"))

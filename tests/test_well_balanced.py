@@ -148,6 +148,19 @@ def test_gravity_ramp_values():
         assert float(ramped_gravity(eq, jnp.asarray(t), 0.1).gravity[0]) == pytest.approx(-9.81 * f, rel=1e-14, abs=1e-300)
 
 
+def ramp_column_case(end, **relaxation):
+    """The granular layer built stress-free (uniform, at the contact threshold; soft grains, E = 5e7 Pa,
+    acoustic flux, loose support and ``relaxation``) under gravity ramped up over 0.3 s, with a drag until
+    0.5 s, run to ``end``."""
+    case = layer_case("granular", dim=2, cells=20, end=end)
+    case["material"]["young_modulus"] = 5.0e7
+    case["initial"].update(profile="uniform", volume_fraction=0.6)
+    case["preparation"] = dict(gravity_ramp=0.3, damping_time=0.02, until=0.5)
+    case["relaxation"] = dict(loose_support=True, **relaxation)
+    case["numerics"]["flux"] = "acoustic"
+    return case
+
+
 def test_gravity_ramp_loads_a_stress_free_layer_into_the_equilibrium_of_full_gravity():
     """``preparation.gravity_ramp``: a granular layer built stress-free (uniform, at the contact
     threshold; soft grains, E = 5e7 Pa, acoustic flux, loose support) under a gravity ramped up over
@@ -156,13 +169,7 @@ def test_gravity_ramp_loads_a_stress_free_layer_into_the_equilibrium_of_full_gra
     1.8e-3), grains there at rest (measured 2e-4 m/s), mass conserved.  The top cells are not: the
     stress-free start has no stiffness, so the first compaction leaves a partly filled surface cell out
     of contact (measured -3e-3 m/s; docs/piles.md)."""
-    case = layer_case("granular", dim=2, cells=20, end=0.6)
-    case["material"]["young_modulus"] = 5.0e7
-    case["initial"].update(profile="uniform", volume_fraction=0.6)
-    case["preparation"] = dict(gravity_ramp=0.3, damping_time=0.02, until=0.5)
-    case["relaxation"] = dict(loose_support=True)
-    case["numerics"]["flux"] = "acoustic"
-    ds = hertzflow.run(case)
+    ds = hertzflow.run(ramp_column_case(0.6))
     assert ds.attrs["status"] == "completed"
     last = ds.isel(time=-1, x=0)
     rho, s, a = last.density.values, last.stress_yy.values, last.volume_fraction.values
@@ -187,12 +194,8 @@ def test_curl_cleaning_leaves_a_column_loaded_by_the_gravity_ramp_as_it_is():
     relaxation of the dilute cells above, whose distortion means nothing, makes ``A`` jump) gave
     0.16-0.22 and a column stretched by 1.5 % (in the pile case: 0.5, the friction peak,
     docs/piles.md)."""
-    case = layer_case("granular", dim=2, cells=20, end=1.5)
-    case["material"]["young_modulus"] = 5.0e7
-    case["initial"].update(profile="uniform", volume_fraction=0.6)
-    case["preparation"] = dict(gravity_ramp=0.3, damping_time=0.02, until=0.5)
-    case["relaxation"] = dict(loose_support=True, model="yield")
-    case["numerics"].update(flux="acoustic", curl_cleaning=0.25)
+    case = ramp_column_case(1.5, model="yield")
+    case["numerics"]["curl_cleaning"] = 0.25
     ds = hertzflow.run(case)
     assert ds.attrs["status"] == "completed"
     last = ds.isel(time=-1, x=0)
