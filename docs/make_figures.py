@@ -53,6 +53,7 @@ def main():
     heap_curl_cleaning(FIG / "heap_curl_cleaning.png", runs[HEAP_CURL[0]])  # s = 0: the 48 x 16 drag run
     heap_cleaning_variants()
     resting_velocity_and_surface_cleaning(FIG / "resting_velocity.png")
+    heap_first_order_grids()
     deposits()
 
 
@@ -488,6 +489,22 @@ def resting_velocity_and_surface_cleaning(path):
     for r in rows:
         if any(abs(r[0] - x) < 1e-6 for x in (1.0, 2.0, 4.0, 6.0, 8.0)):
             print(f"| {r[0]:.0f} | {r[1]:.2f} | {r[2]:.2f} | {r[3]:.3f} |")
+
+
+def heap_first_order_grids(grids=((48, 16), (96, 32))):
+    """The table of docs/piles.md, "This creep falls with the grid": the gravity-ramp heap with
+    well-balanced first-order acoustic faces and no cleaning, to 3 s, on two grids (about 5 minutes)."""
+    case, variant = _heap_ramp_case()
+    print("| grid | bulk speed at 1 / 2 / 3 s [mm/s] | median bulk q/p at 1 / 2 / 3 s | mean bulk `gamma_s` at 1 / 3 s |")
+    print("|---|---|---|---|")
+    for nx, ny in grids:
+        ds = run(case, variant + ['numerics.reconstruction="godunov"', f"grid.cells=[{nx},{ny}]", "time.end=3.0",
+                                  "time.outputs=3"])
+        st = [heap_stress_state(ds, k) for k in (1, 2, 3)]
+        speed = " / ".join(f"{1e3 * x['bulk_speed']:.2f}" for x in st)
+        ratio = " / ".join(f"{float(np.median(x['ratio'][x['bulk']])):.2f}" for x in st)
+        gam = " / ".join(f"{float(ds.shear_strain.values[k][st[k - 1]['bulk']].mean()):.3f}" for k in (1, 3))
+        print(f"| {nx} x {ny} | {speed} | {ratio} | {gam} |")
 
 
 def heap_cleaning_variants():
