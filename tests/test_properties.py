@@ -16,7 +16,10 @@ EQ = {e: CompactionEuler(material=MAT, gravity=(0.0,), dim=1, energy=e) for e in
 SETTINGS = settings(max_examples=60, deadline=None)
 
 alphas = st.floats(0.05, 0.97)
-speeds = st.floats(-300.0, 300.0)
+# no speeds near the subnormal range: XLA:CPU flushes subnormals to zero, so a velocity of 1e-309 m/s
+# (from a momentum that is still normal) is 0 inside the flux, while the exact flux takes the momentum as
+# it is (found on CI: the acoustic flux at u = 1.1e-309)
+speeds = st.floats(-300.0, 300.0).filter(lambda u: u == 0.0 or abs(u) > 1e-290)
 thermal = st.floats(0.0, 1e7)
 
 
