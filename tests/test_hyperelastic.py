@@ -87,6 +87,11 @@ def test_case_file_rejects_unknown_shear_law_and_full_energy():
     c["numerics"]["flux"] = "acoustic"
     with pytest.raises(CaseError, match="numerics.flux = 'acoustic': needs material.model = 'granular'"):
         load_case(c)
+    g = _granular_case()
+    g.setdefault("numerics", {})["surface_distortion"] = "contact"
+    with pytest.raises(CaseError, match="numerics.surface_distortion = 'contact': needs material.model = 'granular' "
+                                        "and numerics.flux = 'acoustic'"):
+        load_case(g)
 
 
 # -- stress -------------------------------------------------------------------------
@@ -589,6 +594,35 @@ def test_flux_consistency_on_sheared_states(flux):
 def _traction_x(eq, alpha, A):
     sig = eq.stress(_state(eq, alpha, A)[:, None])
     return np.array([float(sig[0][0][0]), float(sig[1][0][0])])
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_acoustic_flux_surface_distortion_is_that_of_the_grains_in_contact(side):
+    """``numerics.surface_distortion = "contact"``: across a face between grains in contact (compacted,
+    sheared) and loose grains whose distortion has drifted (``A`` of order 40), moving into the grains,
+    the distortion flux is ``A_contact u*``; the upwind donor ("donor", the default) carries the loose
+    cell's ``A``.  Mass and momentum fluxes are the same in both."""
+    import dataclasses
+
+    from hertzflow.numerics.fluxes import FLUXES
+
+    eq = Hyperelastic(material=granular(), gravity=(0.0, 0.0), dim=2)
+    A_c = np.array([[1.0, 0.002], [0.0, 1.0]]) * (0.6001 / 0.6) ** 0.5  # barely in contact: 55 kPa
+    A_l = np.array([[40.0, -25.0], [3.0, 30.0]])
+    sign = 1.0 if side == "left" else -1.0  # the loose cell on this side moves into the grains
+    loose = _state(eq, 0.3, A_l, u=[2.0 * sign, 0.3])[:, None]
+    dense = _state(eq, 0.6001, A_c)[:, None]
+    ql, qr = (loose, dense) if side == "left" else (dense, loose)
+    assert bool(eq.in_contact(dense)[0]) and not bool(eq.in_contact(loose)[0])
+    donor = np.asarray(FLUXES["acoustic"](eq, ql, qr, 0))[:, 0]
+    contact = np.asarray(FLUXES["acoustic"](dataclasses.replace(eq, surface_distortion="contact"), ql, qr, 0))[:, 0]
+    np.testing.assert_array_equal(contact[:3], donor[:3])
+    assert donor[0] * sign > 0.0  # mass flows from the loose cell into the grains
+    # row i of A carries sum_k A_ik u*_k in column x: one face velocity u* with each side's A
+    u_contact = np.linalg.solve(A_c, contact[[3, 5]])
+    u_donor = np.linalg.solve(A_l, donor[[3, 5]])
+    np.testing.assert_allclose(u_contact, u_donor, rtol=1e-10)
+    np.testing.assert_allclose(u_contact[0], donor[0] / float(loose[0, 0]), rtol=1e-12)  # u*_n
 
 
 def test_acoustic_flux_keeps_grains_at_rest_under_continuous_traction():

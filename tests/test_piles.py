@@ -118,8 +118,8 @@ def test_heap_run_reports_its_deposit(heap):
 @pytest.mark.xfail(strict=True, reason="measured: no variant of the model stands a 20 degree heap: with the acoustic "
                    "flux its surface moves less than a cell in 0.5 s, but the grains creep at 0.02 m/s rms and the "
                    "kinetic energy does not decay; the gravity-ramp heap with well-balanced first-order acoustic "
-                   "faces keeps its surface for 8 s but its bulk shears to the friction peak, and cleaning curl A "
-                   "makes it fail (docs/piles.md)")
+                   "faces, lateral balance, surface_distortion = 'contact' and loose_grains holds its stress ratio "
+                   "for 6 s, but its surface cells at the contact threshold keep 3 mm/s (docs/piles.md)")
 def test_heap_below_the_friction_angle_stands(heap):
     """The issue's criterion: a pile below the angle of repose stands: its surface moves < 1 cell, and it is
     at rest (kinetic energy below 1e-6 of its peak, the settling criterion of the collapse)."""
@@ -319,6 +319,26 @@ def test_infinite_slope_stands_below_the_direct_shear_angle_and_slides_above(the
         np.testing.assert_allclose(history(ds, 4)["ratio"][-5:], np.tan(np.radians(theta)), rtol=0.02)
     else:
         assert float(np.abs(ds["velocity_x"].isel(time=-1).values[:, :9]).max()) > 0.5  # the bulk slides
+
+
+@pytest.mark.parametrize("lateral", [True, False])
+def test_infinite_slope_at_rest_with_first_order_faces_balanced_along_the_slope(lateral):
+    """``numerics.lateral_balance`` on the 10 degree slope with well-balanced first-order acoustic faces and
+    a drag until 0.5 s: the shear stress jump ``-rho g_x dy`` across the faces is a stationary wave too,
+    so after the release the bulk comes to rest (measured at 1 s: 1.5e-7 to 1.3e-6 m/s in rows 0-10,
+    falling) with ``tau/sigma_yy = tan 10``.  Balancing only the weight along y leaves the cells at a
+    steady ``u_x`` of 6-9e-4 m/s that cancels that jump in the face velocity (docs/piles.md)."""
+    from hertzflow.analysis.slope import history, inclined_layer
+
+    case, _ = _pile_material()
+    ds = inclined_layer(case, 10.0, PREPARED + ['numerics.reconstruction="godunov"', f"numerics.lateral_balance={str(lateral).lower()}"],
+                        end=1.0, outputs=4)
+    bulk = np.abs(ds.velocity_x.values[:, :, :11]).max((1, 2))  # rows 0-10 of the 12 in the layer
+    if lateral:
+        assert bulk[-1] < 1e-5 and bulk[-1] < 0.3 * bulk[-2]  # at rest, and still slowing
+        np.testing.assert_allclose(history(ds, 4)["ratio"][-1], np.tan(np.radians(10.0)), rtol=2e-3)
+    else:
+        assert bulk[-1] > 3e-4
 
 
 def test_infinite_slope_bulk_comes_to_rest_with_loose_grain_relaxation():

@@ -58,7 +58,7 @@ def build_equations(cfg: C.CaseConfig):
             material=mat, gravity=g, dim=d, gravity_on=any(v != 0.0 for v in g),
             relaxation=r.model, relaxation_time=float(r.time), yield_strain=float(ys or 0.0),
             loose_relaxation=bool(r.loose_grains), loose_time=float(r.loose_time),
-            gpr=cfg.numerics.distortion == "gpr",
+            gpr=cfg.numerics.distortion == "gpr", surface_distortion=cfg.numerics.surface_distortion,
         )
     return CompactionEuler(
         material=build_material(cfg),
@@ -80,6 +80,13 @@ def well_balanced_axes(cfg: C.CaseConfig) -> tuple:
     if n.well_balanced == "auto":  # periodic along gravity: no rest state to keep
         axes = tuple(a for a in axes if getattr(cfg.boundary, f"{'xyz'[a]}_lower").type != "periodic")
     return axes
+
+
+def lateral_balance(cfg: C.CaseConfig) -> bool:
+    """``numerics.lateral_balance`` where it applies: well-balanced first-order acoustic faces in 2D or 3D."""
+    n = cfg.numerics
+    return bool(n.lateral_balance and n.reconstruction == "godunov" and n.flux == "acoustic"
+                and len(cfg.grid.cells) > 1 and well_balanced_axes(cfg))
 
 
 def _friction(cfg: C.CaseConfig) -> dict:
@@ -104,7 +111,7 @@ def build_scheme(cfg: C.CaseConfig, devices: int = 1) -> Scheme:
     strips = devices == 1 and jax.default_backend() == "cpu" and not any(cfg.physics.gravity[:1]) and not n.positivity
     return Scheme(
         reconstruction=n.reconstruction, limiter=n.limiter, flux=n.flux, cfl=float(cfg.time.cfl), positivity=n.positivity,
-        well_balanced=well_balanced_axes(cfg), vacuum_fraction=float(n.vacuum_fraction),
+        well_balanced=well_balanced_axes(cfg), lateral_balance=lateral_balance(cfg), vacuum_fraction=float(n.vacuum_fraction),
         strip_cells=int(n.strip_cells) if strips else 0,
         damping_time=float(cfg.preparation.damping_time), damping_until=float(cfg.preparation.until),
         gravity_ramp=float(cfg.preparation.gravity_ramp), curl_cleaning=float(n.curl_cleaning), **_friction(cfg),

@@ -83,6 +83,9 @@ class Hyperelastic:
     loose_time: float = 0.0
     #: the Godunov-Peshkov-Romenski term ``u_k (dA_ij/dx_k - dA_ik/dx_j)`` (``numerics.distortion = "gpr"``)
     gpr: bool = static(False)
+    #: the distortion flux of the acoustic flux across a face between grains in contact and loose
+    #: grains or vacuum: "donor" (upwind by ``u*``, as mass and momentum) or "contact" (``numerics.surface_distortion``)
+    surface_distortion: str = static("donor")
 
     energy = "barotropic"
     full = False
@@ -329,7 +332,11 @@ class Hyperelastic:
             t* = (Z_R t_L + Z_L t_R + Z_L Z_R (u_R - u_L)) / (Z_L + Z_R)
 
         and the donor cell of ``u*_n`` carries mass, momentum and distortion:
-        ``(rho u*_n, rho u u*_n - t*, A u* (column axis))``.  Grains at rest with continuous
+        ``(rho u*_n, rho u u*_n - t*, A u* (column axis))``; with ``surface_distortion = "contact"``
+        the distortion of a face between grains in contact and loose grains (or vacuum) is the one of
+        the side in contact, whichever way ``u*`` points: the distortion of loose grains means nothing
+        to the energy and drifts (docs/piles.md), and a free surface moving into its grains moves with
+        their deformation.  Grains at rest with continuous
         traction see no dissipation at all (``u* = 0``), whatever their distortion and density
         jumps: a static stress field balanced by gravity is kept, where Rusanov diffuses the
         distortion at the acoustic speed.  A traction-free vacuum side (``Z_R = 0``) gives the
@@ -366,12 +373,14 @@ class Hyperelastic:
         # Z_L u_L underflow for tiny impedances and velocities, the weights do not (u* = u for q_L = q_R)
         wL = jnp.where(ok, ZL / safe, 0.5)
         wR = 1.0 - wL
+        if balance is not None and not isinstance(balance, (tuple, list)):  # the normal component only
+            balance = tuple(balance if i == axis else None for i in range(d))
         if balance is not None:  # the equilibrium's own jump is no wave
-            tR = [tR[i] - balance if i == axis else tR[i] for i in range(d)]
+            tR = [tR[i] if balance[i] is None else tR[i] - balance[i] for i in range(d)]
         us = [wL * uL[i] + wR * uR[i] + jnp.where(ok, (tR[i] - tL[i]) / safe, 0.0) for i in range(d)]
         ts = [wR * tL[i] + wL * tR[i] + ZL * wR * (uR[i] - uL[i]) for i in range(d)]
         if balance is not None:  # (t*_L + t*_R) / 2
-            ts[axis] = ts[axis] + 0.5 * balance
+            ts = [ts[i] if balance[i] is None else ts[i] + 0.5 * balance[i] for i in range(d)]
         un = us[axis]
         left = un > 0.0
 
@@ -382,6 +391,10 @@ class Hyperelastic:
         for i in range(d):
             out.append(donor(ql[1 + i], qr[1 + i]) * un - ts[i])
         zero = jnp.zeros_like(un)
+        if self.surface_distortion == "contact":  # the free surface's distortion is that of its grains
+            cl, cr = self.in_contact(ql), self.in_contact(qr)
+            pick = jnp.where(cl & ~cr, True, jnp.where(cr & ~cl, False, left))
+            donor = lambda a, b: jnp.where(pick, a, b)  # noqa: E731
         for i in range(d):
             Au = sum(donor(AL[i][k], AR[i][k]) * us[k] for k in range(d))
             for j in range(d):

@@ -152,6 +152,19 @@ class NumericsConfig(_Strict):
         "and flux = 'acoustic': the hydrostatic jump as a stationary wave of the flux); 'auto': on where it "
         "applies, along gravity axes that are not periodic",
     )
+    lateral_balance: bool = Field(
+        True,
+        description="with well-balanced first-order acoustic faces (reconstruction = 'godunov', flux = "
+        "'acoustic', 2D and 3D): each face also takes as a stationary wave the traction jump that the lateral "
+        "stress gradients and the weight balance at rest, -dx_a (sum_{b != a} d sigma_ib/dx_b + rho g_i) for "
+        "every component i, bounded by the jump itself; false: the weight along gravity only",
+    )
+    surface_distortion: Literal["donor", "contact"] = Field(
+        "donor",
+        description="granular model, flux = 'acoustic': the distortion carried across a face between grains in "
+        "contact and loose grains or vacuum: 'donor' (upwind by the face velocity, as the mass) or 'contact' "
+        "(the side in contact: the drifting distortion of loose grains does not enter the grains in contact)",
+    )
     distortion: Literal["conservative", "gpr"] = Field(
         "conservative",
         description="granular model: evolve the distortion A in conservative form, or add the "
@@ -612,6 +625,10 @@ class CaseConfig(_Strict):
             if not ok:
                 raise ValueError("numerics.well_balanced = true: needs a barotropic hertz or granular material and "
                                  "reconstruction = 'muscl-hancock' (or 'godunov' with flux = 'acoustic')")
+        if self.numerics.surface_distortion != "donor" and not (
+                isinstance(self.material, GranularMaterialConfig) and self.numerics.flux == "acoustic"):
+            raise ValueError(f"numerics.surface_distortion = '{self.numerics.surface_distortion}': needs "
+                             "material.model = 'granular' and numerics.flux = 'acoustic'")
         if self.numerics.vacuum_fraction > 0 and gas:
             raise ValueError("numerics.vacuum_fraction: only for granular materials (hertz or granular)")
         pr = self.preparation

@@ -41,6 +41,9 @@ class Scheme:
     positivity: bool = static(False)
     #: axes with hydrostatic reconstruction and well-balanced gravity (``numerics.well_balanced``)
     well_balanced: tuple = static(())
+    #: well-balanced first-order acoustic faces also balance the lateral stress gradients and every
+    #: component of the weight (``numerics.lateral_balance``; 2D and 3D)
+    lateral_balance: bool = static(False)
     #: vacuum treatment: cells below this volume fraction are reset to rest at it (0: off)
     vacuum_fraction: float = 0.0
     #: flux divergence computed in strips of about this many cells along the first axis,
@@ -197,13 +200,19 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
         balanced = scheme.well_balanced if eq.gravity_on else ()
         kinds = kinds or ((None, None),) * dim
         rhs = 0.0
+        lateral = _lateral_terms(eq, w, dx, kinds) if (balanced and scheme.lateral_balance) else None
         for a in range(dim):
             wa = _crop(w, dim, a, ng, ng)
             qa = eq.to_conserved(_sl(wa, a, ng - 1, n_pad[a] - ng + 1))
             ql = _sl(qa, a, 0, qa.shape[a + 1] - 1)
             qr = _sl(qa, a, 1, qa.shape[a + 1])
-            if a in balanced:
-                f, extra = _balanced_faces(eq, numflux, ql, qr, a, dx[a], kinds[a])
+            if a in balanced or lateral is not None:
+                # the weight components these faces carry: their own (normal) one on each axis with
+                # gravity; with the lateral balance, the first such axis carries the others too
+                carry = () if a not in balanced else (a,) if lateral is None or a != balanced[0] else \
+                    (a,) + tuple(i for i in range(dim) if i not in balanced)
+                f, extra = _balanced_faces(eq, numflux, ql, qr, a, dx[a], kinds[a],
+                                           None if lateral is None else lateral[a], carry)
                 rhs = rhs + extra
             else:
                 f = numflux(eq, ql, qr, a)
@@ -267,7 +276,45 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
 MIRRORING = _wb.MIRRORING
 
 
-def _balanced_faces(eq, numflux, ql, qr, a, h, kinds):
+def _lateral_terms(eq, w, dx, kinds):
+    """Per axis ``a``: ``(X, t)`` on the cells of the faces along ``a`` (one ghost layer along ``a``,
+    the interior along the other axes), from the padded primitive state ``w``: the tractions
+    ``t[i] = sigma_ia`` and ``X[i] = sum_{b != a} d sigma_ib / dx_b``, the stress gradients that the
+    static balance sets against the jump of ``t`` across the faces (``numerics.lateral_balance``).
+    Centred differences; one-sided next to a boundary that is not periodic (a mirroring wall's ghost
+    has the same normal stress: a centred difference would halve the gradient there)."""
+    dim, ng = eq.dim, GHOSTS
+    n_pad = w.shape[1:]
+    sig = eq.stress(eq.to_conserved(w))
+    sl = jax.lax.slice_in_dim
+    deriv = {}
+    for b in range(dim):
+        n = n_pad[b]
+        for i in range(dim):
+            s = sig[i][b]
+            c = (sl(s, 2, n, axis=b) - sl(s, 0, n - 2, axis=b)) / (2.0 * dx[b])  # padded cells 1 .. n-2
+            if kinds[b][0] != "periodic":
+                one = (sl(s, ng + 1, ng + 2, axis=b) - sl(s, ng, ng + 1, axis=b)) / dx[b]
+                c = jax.lax.dynamic_update_slice_in_dim(c, one, ng - 1, axis=b)
+            if kinds[b][1] != "periodic":
+                one = (sl(s, n - ng - 1, n - ng, axis=b) - sl(s, n - ng - 2, n - ng - 1, axis=b)) / dx[b]
+                c = jax.lax.dynamic_update_slice_in_dim(c, one, n - ng - 2, axis=b)
+            deriv[b, i] = sl(c, ng - 1, n - ng - 1, axis=b)  # the interior along b
+
+    def cells(x, a, skip=()):  # along a: padded ng-1 .. n-ng; the interior along the others
+        for e in range(dim):
+            if e not in skip:
+                x = sl(x, ng - 1, n_pad[e] - ng + 1, axis=e) if e == a else sl(x, ng, n_pad[e] - ng, axis=e)
+        return x
+
+    out = []
+    for a in range(dim):
+        X = [sum(cells(deriv[b, i], a, skip=(b,)) for b in range(dim) if b != a) for i in range(dim)]
+        out.append((X, [cells(sig[i][a], a) for i in range(dim)]))
+    return out
+
+
+def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral=None, carry=None):
     """Well-balanced first-order faces along gravity axis ``a`` (acoustic flux, ``numerics.well_balanced``).
 
     Cell centres are ``h`` apart, so a column at rest has the traction jump ``J = -rho_f g_a h``
@@ -279,6 +326,15 @@ def _balanced_faces(eq, numflux, ql, qr, a, h, kinds):
     between itself and the centre of a cell in contact.  A discrete column with these jumps at
     rest is then an exact steady state.  Returns ``(flux, extra source)``: the source beyond
     ``rho g`` of ``gravity_source``.
+
+    ``lateral`` (``numerics.lateral_balance``, from ``_lateral_terms``; faces along any axis): the
+    stationary wave is the whole static balance of every traction component,
+    ``-h (sum_{b != a} d sigma_ib/dx_b + rho_f g_i)``, its lateral part bounded by the jump beyond the
+    weight (it removes at most that jump and never reverses it).  In 2D and 3D the lateral stress
+    gradients of a heap are otherwise waves of the faces along x, which keep its bulk creeping at a
+    first-order rate (docs/piles.md).  ``carry``: the weight components these faces carry (their own
+    normal one; with ``lateral``, on the first gravity axis, the components along axes without gravity
+    balance too), and a no-slip wall also carries the tangential half cell.
     """
     g = eq.gravity[a]
     n_f = ql.shape[a + 1]
@@ -288,18 +344,44 @@ def _balanced_faces(eq, numflux, ql, qr, a, h, kinds):
     contact = eq.in_contact(ql) | eq.in_contact(qr)
     applied = contact & ~wall
     jump = jnp.where(applied, -0.5 * (ql[0] + qr[0]) * g * h, 0.0)
-    f = numflux(eq, ql, qr, a, balance=jump)
-    # the wall's half cell: t = t_cell + rho g h / 2 at a lower wall, - rho g h / 2 at an upper one
+    if lateral is None:
+        balance = jump
+    else:  # numerics.lateral_balance: the whole static balance, -h (sum_{b != a} d sigma_ib/dx_b + rho g_i)
+        X, t = lateral
+        pair = lambda x, k: jax.lax.slice_in_dim(x, k, n_f + k, axis=a)  # noqa: E731 (the cells below / above)
+        rho_f = 0.5 * (ql[0] + qr[0])
+        balance = []
+        for i in range(eq.dim):
+            weight = -h * rho_f * eq.gravity[i]
+            rest = pair(t[i], 1) - pair(t[i], 0) - weight  # the jump beyond the weight's
+            lat = -0.5 * h * (pair(X[i], 0) + pair(X[i], 1))
+            # it takes away at most the whole jump and never reverses it: measured, without this
+            # bound the stress-free heap of docs/piles.md fails at 0.06 s under the gravity ramp
+            lat = jnp.where(lat * rest > 0.0, jnp.sign(rest) * jnp.minimum(jnp.abs(lat), jnp.abs(rest)), 0.0)
+            balance.append(jnp.where(applied, weight + lat, 0.0))
+        balance = tuple(balance)
+    f = numflux(eq, ql, qr, a, balance=balance)
+    carry = (a,) if carry is None else carry
+    if not carry:  # no weight along a: these faces carry none
+        return f, 0.0
     rho_cell = jnp.where(at(0), qr[0], ql[0])
-    half = jnp.where(wall & contact, 0.5 * rho_cell * g * h, 0.0) * jnp.where(at(0), -1.0, 1.0)
-    f = f.at[1 + a].add(half)
-    # the weight where the faces carry it, minus the rho g that gravity_source adds
     cells = lambda x, k: jax.lax.slice_in_dim(x, k, n_f - 1 + k, axis=a)  # noqa: E731 (face k below/above)
     rho = cells(qr[0], 0)  # the interior cells along a
-    carried = -jump / h  # rho_f g where applied
-    lo, hi, lo_on, hi_on = cells(carried, 0), cells(carried, 1), cells(applied, 0), cells(applied, 1)
-    extra = 0.5 * (jnp.where(lo_on, lo - rho * g, 0.0) + jnp.where(hi_on, hi - rho * g, 0.0))
-    out = jnp.zeros((ql.shape[0],) + rho.shape, ql.dtype).at[1 + a].set(extra)
+    lo_on, hi_on = cells(applied, 0), cells(applied, 1)
+    rho_f = 0.5 * (ql[0] + qr[0])
+    out = jnp.zeros((ql.shape[0],) + rho.shape, ql.dtype)
+    for i in carry:
+        g_i = eq.gravity[i]
+        # the wall's half cell: t = t_cell + rho g h / 2 at a lower wall, - rho g h / 2 at an upper one;
+        # the tangential part only where the wall holds the grains (noslip)
+        held = wall if i == a else (at(0) & (kinds[0] == "noslip")) | (at(n_f - 1) & (kinds[1] == "noslip"))
+        half = jnp.where(held & contact, 0.5 * rho_cell * g_i * h, 0.0) * jnp.where(at(0), -1.0, 1.0)
+        f = f.at[1 + i].add(half)
+        # the weight where the faces carry it (rho_f g where applied), minus the rho g of gravity_source
+        carried = jnp.where(applied, rho_f * g_i, 0.0)
+        lo, hi = cells(carried, 0), cells(carried, 1)
+        extra = 0.5 * (jnp.where(lo_on, lo - rho * g_i, 0.0) + jnp.where(hi_on, hi - rho * g_i, 0.0))
+        out = out.at[1 + i].set(extra)
     return f, out
 
 
