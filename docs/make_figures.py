@@ -54,6 +54,7 @@ def main():
     heap_cleaning_variants()
     resting_velocity_and_surface_cleaning(FIG / "resting_velocity.png")
     heap_first_order_grids()
+    lateral_balance(FIG / "lateral_balance.png")
     deposits()
 
 
@@ -505,6 +506,71 @@ def heap_first_order_grids(grids=((48, 16), (96, 32))):
         ratio = " / ".join(f"{float(np.median(x['ratio'][x['bulk']])):.2f}" for x in st)
         gam = " / ".join(f"{float(ds.shear_strain.values[k][st[k - 1]['bulk']].mean()):.3f}" for k in (1, 3))
         print(f"| {nx} x {ny} | {speed} | {ratio} | {gam} |")
+
+
+#: the gravity-ramp heap with well-balanced first-order acoustic faces (docs/piles.md, "Balancing the
+#: lateral stress"): label -> overrides
+LATERAL_VARIANTS = {
+    "weight along y only (lateral_balance = false)": ["numerics.lateral_balance=false"],
+    "lateral balance": [],
+    "lateral balance, surface_distortion = contact": ['numerics.surface_distortion="contact"'],
+    "lateral balance, contact, loose_grains": ['numerics.surface_distortion="contact"', "relaxation.loose_grains=true"],
+}
+
+
+def lateral_balance(path, end=6.0):
+    """``numerics.lateral_balance`` and ``numerics.surface_distortion``: the 10 degree slope (bulk velocity per
+    row at 1 s, with and without the lateral balance) and the gravity-ramp heap (48 x 16, first-order
+    acoustic faces, to ``end``) in the variants of ``LATERAL_VARIANTS``: bulk speed and median bulk ``q/p``
+    against time; prints the numbers of docs/piles.md (about 10 minutes)."""
+    import matplotlib.pyplot as plt
+
+    from hertzflow.analysis.slope import inclined_layer
+
+    case, _ = _pile_material()
+    slope_runs = {}
+    for lateral in (True, False):
+        slope_runs[lateral] = inclined_layer(
+            case, 10.0, ['numerics.flux="acoustic"', "preparation.damping_time=0.02", "preparation.until=0.5",
+                         'numerics.reconstruction="godunov"', f"numerics.lateral_balance={str(lateral).lower()}"],
+            end=1.0, outputs=10)
+    heap, variant = _heap_ramp_case()
+    fig, ax = plt.subplots(1, 3, figsize=(14, 4))
+    for lateral, ds in slope_runs.items():
+        u = np.abs(ds.velocity_x.values[-1, 0, :12])
+        print(f"slope, lateral_balance = {lateral}: |u_x| at 1 s per row: " + " ".join(f"{x:.1e}" for x in u))
+        ax[0].semilogy(np.arange(12), u, "o-", label=f"lateral_balance = {str(lateral).lower()}")
+    ax[0].set_xlabel("cell row (floor = 0, surface row = 11)")
+    ax[0].set_ylabel("|u_x| at 1 s [m/s]")
+    ax[0].set_title("10 deg slope, first-order acoustic faces,\ndrag until 0.5 s", fontsize=9)
+    ax[0].legend(fontsize=8)
+    print("| variant | bulk speed at 1 / 3 / 6 s [mm/s] | median bulk q/p at 1 / 3 / 6 s | mean bulk gamma_s at 1 / 6 s |")
+    print("|---|---|---|---|")
+    for label, sets in LATERAL_VARIANTS.items():
+        ds = run(heap, variant + ['numerics.reconstruction="godunov"', f"time.end={end}", f"time.outputs={int(2 * end)}"]
+                 + sets)
+        ks = range(1, len(ds.time))
+        st = {k: heap_stress_state(ds, k) for k in ks}
+        t = ds.time.values[1:]
+        speed = np.array([st[k]["bulk_speed"] for k in ks])
+        ratio = np.array([float(np.median(st[k]["ratio"][st[k]["bulk"]])) for k in ks])
+        gam = {k: float(ds.shear_strain.values[k][st[k]["bulk"]].mean()) for k in ks}
+        at = lambda time: int(np.argmin(np.abs(t - time)))  # noqa: E731
+        print(f"| {label} | " + " / ".join(f"{1e3 * speed[at(x)]:.2f}" for x in (1, 3, end)) + " | "
+              + " / ".join(f"{ratio[at(x)]:.2f}" for x in (1, 3, end)) + " | "
+              + f"{gam[1 + at(1)]:.4f} / {gam[1 + at(end)]:.4f} |")
+        ax[1].semilogy(t, 1e3 * speed, "o-", ms=3, label=label)
+        ax[2].plot(t, ratio, "o-", ms=3, label=label)
+    ax[1].set_xlabel("time [s]")
+    ax[1].set_ylabel("bulk speed [mm/s]")
+    ax[1].set_title("20 deg heap, 48 x 16, first-order acoustic faces", fontsize=9)
+    ax[2].set_xlabel("time [s]")
+    ax[2].set_ylabel("median bulk q/p")
+    ax[2].axhline(0.69, color="k", ls=":", label="friction peak (direct shear)")
+    ax[2].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
 
 
 def heap_cleaning_variants():
