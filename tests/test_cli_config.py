@@ -151,7 +151,8 @@ import jax.monitoring
 hits = []
 jax.monitoring.register_event_listener(lambda name, **kw: hits.append(name) if name.endswith("/cache_hits") else None)
 import jax, hertzflow
-hertzflow.run(sys.argv[1], ["grid.cells=[64]", "time.end=0.02", "time.outputs=1", "output.exact=false"])
+if sys.argv[2] == "run":  # else only where the cache is
+    hertzflow.run(sys.argv[1], ["grid.cells=[64]", "time.end=0.02", "time.outputs=1", "output.exact=false"])
 print(jax.config.jax_compilation_cache_dir, len(hits))
 """
 
@@ -164,12 +165,12 @@ def test_a_case_run_again_in_a_new_process_loads_its_compiled_loop_from_the_cach
 
     case = str(EXAMPLES / "riemann_1d.toml")
 
-    def probe(**env):
+    def probe(run="run", **env):
         e = {k: v for k, v in os.environ.items() if k not in ("HERTZFLOW_COMPILATION_CACHE", "JAX_COMPILATION_CACHE_DIR")}
         e.update(env)
         # programs that compile in under a second are not stored (JAX's default): store them all here
         e["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = "0"
-        r = subprocess.run([sys.executable, "-c", _CACHE_PROBE, case], capture_output=True, text=True, env=e,
+        r = subprocess.run([sys.executable, "-c", _CACHE_PROBE, case, run], capture_output=True, text=True, env=e,
                            cwd=tmp_path, timeout=300)
         assert r.returncode == 0, r.stderr
         path, hits = r.stdout.split()[-2:]
@@ -181,7 +182,7 @@ def test_a_case_run_again_in_a_new_process_loads_its_compiled_loop_from_the_cach
     path, hits = probe(HERTZFLOW_COMPILATION_CACHE=str(cache))
     assert path == str(cache) and hits >= 1
     assert probe(HERTZFLOW_COMPILATION_CACHE="0") == ("None", 0)
-    own = tmp_path / "own"
-    assert probe(JAX_COMPILATION_CACHE_DIR=str(own)) == (str(own), 0)
+    own = tmp_path / "own"  # the configuration only (no run): the cache directory chosen
+    assert probe("config", JAX_COMPILATION_CACHE_DIR=str(own)) == (str(own), 0)
     xdg = tmp_path / "xdg"  # the default: the user's cache directory
-    assert probe(XDG_CACHE_HOME=str(xdg))[0] == str(xdg / "hertzflow" / "jax")
+    assert probe("config", XDG_CACHE_HOME=str(xdg))[0] == str(xdg / "hertzflow" / "jax")
