@@ -343,8 +343,9 @@ class Hyperelastic:
         free-surface condition ``t* = 0``.  Two loose cells (``c = 0``) collide with the
         momentum flux of a pressureless gas.
 
-        ``balance``: the traction jump ``t_R - t_L`` of the static equilibrium across each face
-        (``-rho g_axis dx`` for first-order faces along gravity, ``numerics.well_balanced``),
+        ``balance``: per traction component (None: none), the jump ``t_R - t_L`` of the static
+        equilibrium across each face (``-rho g_axis dx`` in the normal component for first-order faces
+        along gravity, ``numerics.well_balanced``; every component with ``numerics.lateral_balance``),
         a stationary wave of the Riemann problem (Desveaux, Zenk, Berthon & Klingenberg, Int. J.
         Numer. Meth. Fluids 81 (2016); Chalons, Kestener, Kokh & Stauffert, Commun. Math. Sci. 15
         (2017)): ``u*`` sees only the jump beyond it, and the face traction is the mean of the two
@@ -373,8 +374,6 @@ class Hyperelastic:
         # Z_L u_L underflow for tiny impedances and velocities, the weights do not (u* = u for q_L = q_R)
         wL = jnp.where(ok, ZL / safe, 0.5)
         wR = 1.0 - wL
-        if balance is not None and not isinstance(balance, (tuple, list)):  # the normal component only
-            balance = tuple(balance if i == axis else None for i in range(d))
         if balance is not None:  # the equilibrium's own jump is no wave
             tR = [tR[i] if balance[i] is None else tR[i] - balance[i] for i in range(d)]
         us = [wL * uL[i] + wR * uR[i] + jnp.where(ok, (tR[i] - tL[i]) / safe, 0.0) for i in range(d)]

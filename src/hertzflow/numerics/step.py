@@ -209,8 +209,9 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
             if a in balanced or lateral is not None:
                 # the weight components these faces carry: their own (normal) one on each axis with
                 # gravity; with the lateral balance, the first such axis carries the others too
-                carry = () if a not in balanced else (a,) if lateral is None or a != balanced[0] else \
-                    (a,) + tuple(i for i in range(dim) if i not in balanced)
+                carry = (a,) if a in balanced else ()
+                if lateral is not None and a == balanced[0]:
+                    carry += tuple(i for i in range(dim) if i not in balanced)
                 f, extra = _balanced_faces(eq, numflux, ql, qr, a, dx[a], kinds[a],
                                            None if lateral is None else lateral[a], carry)
                 rhs = rhs + extra
@@ -314,7 +315,7 @@ def _lateral_terms(eq, w, dx, kinds):
     return out
 
 
-def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral=None, carry=None):
+def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral, carry):
     """Well-balanced first-order faces along gravity axis ``a`` (acoustic flux, ``numerics.well_balanced``).
 
     Cell centres are ``h`` apart, so a column at rest has the traction jump ``J = -rho_f g_a h``
@@ -344,8 +345,8 @@ def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral=None, carry=None):
     contact = eq.in_contact(ql) | eq.in_contact(qr)
     applied = contact & ~wall
     jump = jnp.where(applied, -0.5 * (ql[0] + qr[0]) * g * h, 0.0)
-    if lateral is None:
-        balance = jump
+    if lateral is None:  # the normal component's weight only
+        balance = tuple(jump if i == a else None for i in range(eq.dim))
     else:  # numerics.lateral_balance: the whole static balance, -h (sum_{b != a} d sigma_ib/dx_b + rho g_i)
         X, t = lateral
         pair = lambda x, k: jax.lax.slice_in_dim(x, k, n_f + k, axis=a)  # noqa: E731 (the cells below / above)
@@ -361,7 +362,6 @@ def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral=None, carry=None):
             balance.append(jnp.where(applied, weight + lat, 0.0))
         balance = tuple(balance)
     f = numflux(eq, ql, qr, a, balance=balance)
-    carry = (a,) if carry is None else carry
     if not carry:  # no weight along a: these faces carry none
         return f, 0.0
     rho_cell = jnp.where(at(0), qr[0], ql[0])
