@@ -77,7 +77,7 @@ class Simulation:
         return jnp.asarray(q, self.dtype)
 
     def fields(self, q) -> dict:
-        return {k: to_host(v) for k, v in _fields(self.eq, q).items()}
+        return cell_fields(self.eq, q)
 
     @property
     def field_names(self):
@@ -411,9 +411,29 @@ def _likely_cause(cfg, idx, grid, broken=()):
     return "a strong wave near vacuum (try numerics.reconstruction = 'godunov' or a smaller time.cfl)"
 
 
+#: cells per call of the compiled output fields (``eq.output_fields`` is cell by cell): one program per
+#: equations and precision, whatever the grid or the number of probe samples.  Measured: the 3D granular
+#: fields took 13 s to compile, once per grid shape before (docs/performance.md)
+FIELD_BLOCK = 4096
+
+
 @jax.jit
 def _fields(eq, q):
     return eq.output_fields(q)
+
+
+def cell_fields(eq, q) -> dict:
+    """``eq.output_fields`` of a state ``(nvar, *cells)`` on this host, in blocks of ``FIELD_BLOCK`` cells
+    (the last one padded with copies of the last cell)."""
+    q = to_host(q)
+    shape = q.shape[1:]
+    n = int(np.prod(shape))
+    flat = q.reshape(q.shape[0], n)
+    blocks = max(1, -(-n // FIELD_BLOCK))
+    if blocks * FIELD_BLOCK > n:
+        flat = np.concatenate([flat, np.repeat(flat[:, -1:], blocks * FIELD_BLOCK - n, axis=1)], axis=1)
+    parts = [_fields(eq, jnp.asarray(flat[:, b * FIELD_BLOCK:(b + 1) * FIELD_BLOCK])) for b in range(blocks)]
+    return {k: np.concatenate([np.asarray(p[k]) for p in parts])[:n].reshape(shape) for k in parts[0]}
 
 
 def _dataset(sim, snapshots, attrs):
