@@ -86,6 +86,29 @@ def test_relaxation_keeps_volume_and_dissipates(d, model):
         np.testing.assert_array_equal(np.asarray(out)[:, ~over], np.asarray(q)[:, ~over])
 
 
+@pytest.mark.parametrize("d", [2, 3])
+def test_loose_grain_relaxation_forgets_shear_and_volume(d):
+    """``relaxation.loose_grains`` at once: a loose cell (alpha 0.3) whose distortion has drifted (sheared,
+    ``rho_0 det A`` 40 times its density) comes out as ``(rho/rho_0)^(1/d) R``, with the rotation ``R`` of
+    its polar decomposition; a cell in contact is left alone (no yield relaxation asked)."""
+    rng = np.random.default_rng(5)
+    A = _random_distortion(d, 16, rng, scale=0.5) * 40.0 ** (1.0 / d)
+    alpha = np.where(np.arange(16) < 8, 0.3, 0.62)
+    A[8:] = np.eye(d) * (0.62 / 0.6) ** (1.0 / d)  # in contact, isotropic
+    A[8:, 0, 1] += 0.01
+    rho = 2700.0 * alpha
+    eq = Hyperelastic(material=MAT, gravity=(0.0,) * d, dim=d, loose_relaxation=True, loose_time=0.0)
+    q = jnp.asarray(np.concatenate([rho[None], np.zeros((d, 16)), A.reshape(16, d * d).T]))
+    assert not np.any(np.asarray(eq.in_contact(q))[:8]) and np.all(np.asarray(eq.in_contact(q))[8:])
+    out = np.asarray(eq.relax(q, 1e-3))
+    Aa = out[1 + d:].T.reshape(16, d, d)
+    iso = (rho[:8] / eq.reference_density) ** (1.0 / d)
+    R = Aa[:8] / iso[:, None, None]
+    np.testing.assert_allclose(np.einsum("nki,nkj->nij", R, R), np.broadcast_to(np.eye(d), (8, d, d)), atol=1e-10)
+    np.testing.assert_allclose(np.linalg.det(Aa[:8]) * eq.reference_density, rho[:8], rtol=1e-10)
+    np.testing.assert_array_equal(out[:, 8:], np.asarray(q)[:, 8:])
+
+
 def test_relaxation_leaves_rigid_rotations():
     th = np.linspace(0.1, 2.0, 8)
     A = np.stack([np.stack([np.cos(th), -np.sin(th)]), np.stack([np.sin(th), np.cos(th)])]) * 1.01

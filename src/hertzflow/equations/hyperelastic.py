@@ -548,7 +548,8 @@ class Hyperelastic:
         yield_strain/gamma_s)(1 - exp(-dt/tau))``, which brings ``gamma_s`` back to
         the yield strain (to first order in the strain) at ``tau = 0`` -- a return
         mapping to the friction peak; for loose grains (``delta <= 0``) with their
-        own time.  The convex combination of ``U`` and ``I`` is symmetric positive
+        own time, and their ``det A`` brought to the density's, ``rho / rho_0``, with the
+        same ``theta`` (geometrically), since no energy holds it there.  The convex combination of ``U`` and ``I`` is symmetric positive
         definite, so ``det A > 0`` is kept; the energy depends on ``A`` only
         through ``U``, and lowering the shear lowers it: the relaxation dissipates.
         """
@@ -581,6 +582,11 @@ class Hyperelastic:
         # a distortion that is no longer invertible (det A <= 0: dilute grains sheared by a
         # flux difference) cannot be relaxed keeping det A: such cells restart isotropic
         iso = (q[0] / self.reference_density) ** (1.0 / d)
+        if self.loose_relaxation:
+            # loose grains forget the volume of their distortion too (rho_0 det A -> rho): it drifts from
+            # the density where no energy holds it, and a cell coming into contact brought the drift with
+            # it (measured: |A| ~ 1e5 and a heap failing at 2.5 s, docs/piles.md)
+            scale = jnp.where(loose, scale * (iso / s) ** fl, scale)
         broken = ~(det > 0.0) | ~jnp.isfinite(scale)
         out = q
         for i in range(d):

@@ -216,8 +216,8 @@ class RelaxationConfig(_Strict):
         None, description="shear strain gamma_s beyond which 'yield' relaxes (default: the stress-ratio peak of the material)"
     )
     loose_grains: bool = Field(
-        False, description="grains out of contact (delta <= 0) forget their distortion: relaxed to isotropy with "
-        "relaxation.loose_time"
+        False, description="grains out of contact (delta <= 0) forget their distortion: relaxed to isotropy, and "
+        "its volume to the density's (rho_0 det A = rho), with relaxation.loose_time"
     )
     loose_time: Annotated[float, Field(ge=0)] = Field(0.0, description="relaxation time of loose grains [s] (0: at once)")
     loose_friction: Annotated[float, Field(ge=0, le=10)] = Field(
