@@ -537,7 +537,8 @@ class Hyperelastic:
 
     # -- irreversibility: relaxation of the distortion (model.md section 2) ------
     def relax(self, q, dt):
-        """Relax the shear part of ``A`` towards isotropy, keeping ``det A`` (operator split, after the step).
+        """Relax the shear part of ``A`` towards isotropy, keeping ``det A`` where grains are in contact
+        (operator split, after the step).
 
         With ``A = det(A)^(1/d) R U`` (polar decomposition, ``det U = 1``), ``U`` is
         replaced by ``(1 - theta) U + theta I`` and the result rescaled to the old
@@ -549,8 +550,9 @@ class Hyperelastic:
         the yield strain (to first order in the strain) at ``tau = 0`` -- a return
         mapping to the friction peak; for loose grains (``delta <= 0``) with their
         own time, and their ``det A`` brought to the density's, ``rho / rho_0``, with the
-        same ``theta`` (geometrically), since no energy holds it there.  The convex combination of ``U`` and ``I`` is symmetric positive
-        definite, so ``det A > 0`` is kept; the energy depends on ``A`` only
+        same ``theta`` (geometrically), since no energy holds it there.  The convex
+        combination of ``U`` and ``I`` is symmetric positive definite, so ``det A > 0``
+        is kept; the energy depends on ``A`` only
         through ``U``, and lowering the shear lowers it: the relaxation dissipates.
         """
         d = self.dim
