@@ -344,21 +344,21 @@ def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral, carry):
     wall = (at(0) & lower) | (at(n_f - 1) & upper)
     contact = eq.in_contact(ql) | eq.in_contact(qr)
     applied = contact & ~wall
-    jump = jnp.where(applied, -0.5 * (ql[0] + qr[0]) * g * h, 0.0)
+    rho_f = 0.5 * (ql[0] + qr[0])
+    jump = jnp.where(applied, -rho_f * g * h, 0.0)
     if lateral is None:  # the normal component's weight only
         balance = tuple(jump if i == a else None for i in range(eq.dim))
     else:  # numerics.lateral_balance: the whole static balance, -h (sum_{b != a} d sigma_ib/dx_b + rho g_i)
         X, t = lateral
         pair = lambda x, k: jax.lax.slice_in_dim(x, k, n_f + k, axis=a)  # noqa: E731 (the cells below / above)
-        rho_f = 0.5 * (ql[0] + qr[0])
         balance = []
         for i in range(eq.dim):
             weight = -h * rho_f * eq.gravity[i]
             rest = pair(t[i], 1) - pair(t[i], 0) - weight  # the jump beyond the weight's
             lat = -0.5 * h * (pair(X[i], 0) + pair(X[i], 1))
-            # it takes away at most the whole jump and never reverses it: measured, without this
-            # bound the stress-free heap of docs/piles.md fails at 0.06 s under the gravity ramp
-            lat = jnp.where(lat * rest > 0.0, jnp.sign(rest) * jnp.minimum(jnp.abs(lat), jnp.abs(rest)), 0.0)
+            # it takes away at most the whole jump and never reverses it (minmod): measured, without
+            # this bound the stress-free heap of docs/piles.md fails at 0.06 s under the gravity ramp
+            lat = LIMITERS["minmod"](lat, rest)
             balance.append(jnp.where(applied, weight + lat, 0.0))
         balance = tuple(balance)
     f = numflux(eq, ql, qr, a, balance=balance)
@@ -368,7 +368,6 @@ def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral, carry):
     cells = lambda x, k: jax.lax.slice_in_dim(x, k, n_f - 1 + k, axis=a)  # noqa: E731 (face k below/above)
     rho = cells(qr[0], 0)  # the interior cells along a
     lo_on, hi_on = cells(applied, 0), cells(applied, 1)
-    rho_f = 0.5 * (ql[0] + qr[0])
     out = jnp.zeros((ql.shape[0],) + rho.shape, ql.dtype)
     for i in carry:
         g_i = eq.gravity[i]
