@@ -607,41 +607,55 @@ COLLAPSE_FIRST_ORDER = ['numerics.reconstruction="godunov"', 'numerics.surface_d
 COLLAPSE_RUNS = {  # label: (overrides, end)
     "MUSCL-Hancock (the example), 48 x 20": ([], 3.0),
     "first-order balanced faces, 48 x 20": (COLLAPSE_FIRST_ORDER, 10.0),
-    "first-order balanced faces, 96 x 40": (COLLAPSE_FIRST_ORDER + ["grid.cells=[96,40]"], 3.0),
+    "first-order balanced faces, 96 x 40": (COLLAPSE_FIRST_ORDER + ["grid.cells=[96,40]"], 10.0),
 }
 
 
-def collapse_first_order(path):
+def collapse_first_order(path, runs=None):
     """The ballast collapse (``column_collapse_ballast_2d``) with the example's MUSCL-Hancock faces and with
     well-balanced first-order acoustic faces (lateral balance, ``surface_distortion = "contact"``,
     ``relaxation.loose_grains``) on two grids: flank angle and kinetic energy against time, and the table of
-    docs/piles.md (about 20 minutes on 2 cores)."""
+    docs/piles.md (about 35 minutes on 2 cores).  ``runs``: the datasets of ``COLLAPSE_RUNS`` by label, if
+    already computed."""
     import matplotlib.pyplot as plt
 
     from hertzflow.analysis import repose
 
     case = ROOT / "examples" / "column_collapse_ballast_2d.toml"
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
-    print("| faces, grid | flank 2-3 s: min-max [deg] | flank at 3 / 5 / 10 s [deg] | height at 3 s [m] "
-          "| KE / peak at 3 s | dense rms speed at 3 s [mm/s] |")
+    print("| faces, grid | flank 2-3 s: min-max [deg] | flank at 3 / 5 / 10 s [deg] | height at 3 / 10 s [m] "
+          "| dense KE / peak at 3 / 10 s | dense rms speed at 3 / 10 s [mm/s] |")
     print("|---|---|---|---|---|---|")
     for label, (sets, end) in COLLAPSE_RUNS.items():
-        ds = run(case, sets + [f"time.end={end}", f"time.outputs={int(10 * end)}"])
+        if runs is not None:
+            ds = runs[label]
+        else:
+            ds = run(case, sets + [f"time.end={end}", f"time.outputs={int(10 * end)}"])
         t = ds.time.values
         level = 0.5 * float(ds.attrs["critical_volume_fraction"])
         fits = [repose.angle_of_repose(*repose.deposit(ds, 1, [0.0], level, time=k)) for k in range(len(t))]
         angle = np.array([f.angle for f in fits])
-        ke = (0.5 * ds.density * (ds.velocity_x ** 2 + ds.velocity_y ** 2)).sum(("x", "y")).values
-        k3 = int(np.argmin(np.abs(t - 3.0)))
-        s = ds.isel(time=k3)
-        dense = s.volume_fraction.values > level
-        rms = float(np.sqrt(np.mean((s.velocity_x.values ** 2 + s.velocity_y.values ** 2)[dense])))
+        e = 0.5 * ds.density * (ds.velocity_x ** 2 + ds.velocity_y ** 2)
+        ke = e.sum(("x", "y")).values
+        ke_dense = e.where(ds.volume_fraction > level).sum(("x", "y")).values  # the grains, not the dust
         late = angle[(t >= 2.0 - 1e-9) & (t <= 3.0 + 1e-9)]
-        at = " / ".join(f"{angle[int(np.argmin(np.abs(t - x)))]:.1f}" if x <= t[-1] + 1e-9 else "-" for x in (3, 5, 10))
-        print(f"| {label} | {late.min():.1f}-{late.max():.1f} | {at} | {fits[k3].peak:.3f} | {ke[k3] / ke.max():.1e} "
-              f"| {1e3 * rms:.1f} |")
+
+        def at(x, value):  # the value at time x, if the run got there
+            return value(int(np.argmin(np.abs(t - x)))) if x <= t[-1] + 1e-9 else "-"
+
+        def rms(k):
+            s = ds.isel(time=k)
+            dense = s.volume_fraction.values > level
+            return f"{1e3 * np.sqrt(np.mean((s.velocity_x.values ** 2 + s.velocity_y.values ** 2)[dense])):.1f}"
+
+        print(f"| {label} | {late.min():.1f}-{late.max():.1f} | "
+              + " / ".join(at(x, lambda k: f"{angle[k]:.1f}") for x in (3, 5, 10)) + " | "
+              + " / ".join(at(x, lambda k: f"{fits[k].peak:.3f}") for x in (3, 10)) + " | "
+              + " / ".join(at(x, lambda k: f"{ke_dense[k] / ke.max():.1e}") for x in (3, 10)) + " | "
+              + " / ".join(at(x, rms) for x in (3, 10)) + " |")
         ax[0].plot(t, angle, "-", label=label)
         ax[1].semilogy(t[1:], ke[1:] / ke.max(), "-", label=label)
+        ax[1].semilogy(t[1:], ke_dense[1:] / ke.max(), ":", color=ax[1].lines[-1].get_color())
     ax[0].axhspan(35, 45, color="0.9", label="railway ballast, 35-45 deg")
     ax[0].axhline(39.5, color="k", ls=":", label="direct-shear angle of the material")
     ax[0].set_ylim(20, 60)
@@ -649,7 +663,7 @@ def collapse_first_order(path):
     ax[0].set_ylabel("flank angle [deg]")
     ax[0].legend(fontsize=7)
     ax[1].set_xlabel("time [s]")
-    ax[1].set_ylabel("kinetic energy / peak")
+    ax[1].set_ylabel("kinetic energy / peak (dotted: alpha > alpha_c0/2)")
     ax[1].set_title("column_collapse_ballast_2d", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
