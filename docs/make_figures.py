@@ -56,6 +56,7 @@ def main():
     heap_first_order_grids()
     lateral_balance(FIG / "lateral_balance.png")
     collapse_first_order(FIG / "collapse_first_order.png")
+    heaps_first_order(FIG / "heaps_first_order.png")
     deposits()
 
 
@@ -669,6 +670,76 @@ def collapse_first_order(path, runs=None):
     fig.savefig(path, dpi=130)
     plt.close(fig)
 
+
+
+#: materials of the heaps of ``heaps_first_order``: threshold drop and the matching loose friction
+HEAP_MATERIALS = {
+    "direct shear 39.5 deg (the ballast set)": ["material.threshold_drop=0.045", "relaxation.loose_friction=0.824"],
+    "direct shear 44.5 deg": ["material.threshold_drop=0.05", "relaxation.loose_friction=0.984"],
+}
+HEAP_FIRST_ORDER_RUNS = {  # label: (material, heap angle [deg], end [s], cells)
+    "44.5: 30 deg heap": ("direct shear 44.5 deg", 30.0, 4.0, "48,16"),
+    "44.5: 38 deg heap": ("direct shear 44.5 deg", 38.0, 10.0, "48,16"),
+    "44.5: 38 deg heap (fine)": ("direct shear 44.5 deg", 38.0, 4.0, "96,32"),
+    "44.5: 44 deg heap": ("direct shear 44.5 deg", 44.0, 6.0, "48,16"),
+    "44.5: 55 deg heap": ("direct shear 44.5 deg", 55.0, 10.0, "48,16"),
+    "39.5: 30 deg heap": ("direct shear 39.5 deg (the ballast set)", 30.0, 10.0, "48,16"),
+    "39.5: 38 deg heap": ("direct shear 39.5 deg (the ballast set)", 38.0, 10.0, "48,16"),
+    "39.5: 50 deg heap": ("direct shear 39.5 deg (the ballast set)", 50.0, 10.0, "48,16"),
+}
+
+
+def heaps_first_order(path, runs=None):
+    """Heaps built stress-free and loaded by the gravity ramp (``HEAP_RAMP_VARIANT``) of the ballast
+    materials, on well-balanced first-order acoustic faces with ``surface_distortion = "contact"`` and
+    ``relaxation.loose_grains``: flank angle (``repose.angle_of_repose`` of the ``alpha_c0/2`` contour)
+    and the grains' rms speed against time, for heaps below and above the material's direct-shear angle
+    (docs/piles.md; about 25 minutes on 2 cores).  ``runs``: the datasets of ``HEAP_FIRST_ORDER_RUNS``
+    by label, if already computed."""
+    import matplotlib.pyplot as plt
+
+    from hertzflow.analysis import repose
+
+    case, variant = _heap_ramp_case()
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    print("| heap | flank at 0 / 1 / 4 / end [deg] | end [s] | apex drop [m] | surface moved over the last "
+          "second [cells] | grains' rms speed at the end [mm/s] |")
+    print("|---|---|---|---|---|---|")
+    for label, (material, angle, end, cells) in HEAP_FIRST_ORDER_RUNS.items():
+        if runs is not None:
+            ds = runs[label]
+        else:
+            ds = run(case, variant + COLLAPSE_FIRST_ORDER + HEAP_MATERIALS[material] + [
+                f"initial.angle={angle}", f"grid.cells=[{cells}]", f"time.end={end}", f"time.outputs={int(2 * end)}"])
+        t = ds.time.values
+        level = 0.5 * float(ds.attrs["critical_volume_fraction"])
+        dy = float(ds.y[1] - ds.y[0])
+        prof = [repose.deposit(ds, 1, [0.0], level, time=k) for k in range(len(t))]
+        flank = np.array([repose.angle_of_repose(r, h).angle for r, h in prof])
+        speed = []
+        for k in range(len(t)):
+            s = ds.isel(time=k)
+            dense = s.volume_fraction.values > level
+            speed.append(np.sqrt(np.mean((s.velocity_x.values ** 2 + s.velocity_y.values ** 2)[dense])))
+        last = int(np.argmin(np.abs(t - (t[-1] - 1.0))))
+        moved = np.max(np.abs(prof[-1][1] - prof[last][1])) / dy
+        at = [flank[int(np.argmin(np.abs(t - x)))] for x in (0.0, 1.0, 4.0)] + [flank[-1]]
+        print(f"| {label}, {cells.replace(',', ' x ')} | " + " / ".join(f"{a:.1f}" for a in at)
+              + f" | {t[-1]:.0f} | {prof[0][1].max() - prof[-1][1].max():.3f} | {moved:.2f} | {1e3 * speed[-1]:.1f} |")
+        line = ax[0].plot(t, flank, "-" if cells == "48,16" else "--", label=f"{label}, {cells.replace(',', ' x ')}")
+        ax[1].semilogy(t[1:], 1e3 * np.array(speed[1:]), line[0].get_linestyle(), color=line[0].get_color())
+    ax[0].axhspan(35, 45, color="0.9", label="railway ballast, 35-45 deg")
+    for a in (39.5, 44.5):
+        ax[0].axhline(a, color="k", ls=":", lw=0.8)
+    ax[0].set_xlabel("time [s]")
+    ax[0].set_ylabel("flank angle [deg] (dotted: direct-shear angles)")
+    ax[0].legend(fontsize=6)
+    ax[1].set_xlabel("time [s]")
+    ax[1].set_ylabel("grains' rms speed [mm/s] (alpha > alpha_c0/2)")
+    ax[1].set_title("heaps on first-order balanced faces, gravity ramp", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
 
 def deposits():
     """The deposit examples and studies (slow: about half an hour on 2 cores)."""
