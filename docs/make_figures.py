@@ -657,15 +657,23 @@ def collapse_first_order(path, runs=None):
         ax[0].plot(t, angle, "-", label=label)
         ax[1].semilogy(t[1:], ke[1:] / ke.max(), "-", label=label)
         ax[1].semilogy(t[1:], ke_dense[1:] / ke.max(), ":", color=ax[1].lines[-1].get_color())
-    ax[0].axhspan(35, 45, color="0.9", label="railway ballast, 35-45 deg")
     ax[0].axhline(39.5, color="k", ls=":", label="direct-shear angle of the material")
     ax[0].set_ylim(20, 60)
-    ax[0].set_xlabel("time [s]")
-    ax[0].set_ylabel("flank angle [deg]")
-    ax[0].legend(fontsize=7)
-    ax[1].set_xlabel("time [s]")
-    ax[1].set_ylabel("kinetic energy / peak (dotted: alpha > alpha_c0/2)")
-    ax[1].set_title("column_collapse_ballast_2d", fontsize=9)
+    _flank_figure(fig, ax, path, "flank angle [deg]", "kinetic energy / peak (dotted: alpha > alpha_c0/2)",
+                  "column_collapse_ballast_2d", 7)
+
+
+def _flank_figure(fig, ax, path, left, right, title, legend):
+    """Finish and save a (flank angle, second quantity) against time figure, with the ballast range."""
+    import matplotlib.pyplot as plt
+
+    ax[0].axhspan(35, 45, color="0.9", label="railway ballast, 35-45 deg")
+    for a in ax:
+        a.set_xlabel("time [s]")
+    ax[0].set_ylabel(left)
+    ax[0].legend(fontsize=legend)
+    ax[1].set_ylabel(right)
+    ax[1].set_title(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
@@ -728,18 +736,10 @@ def heaps_first_order(path, runs=None):
               + f" | {t[-1]:.0f} | {prof[0][1].max() - prof[-1][1].max():.3f} | {moved:.2f} | {1e3 * speed[-1]:.1f} |")
         line = ax[0].plot(t, flank, "-" if cells == "48,16" else "--", label=f"{label}, {cells.replace(',', ' x ')}")
         ax[1].semilogy(t[1:], 1e3 * np.array(speed[1:]), line[0].get_linestyle(), color=line[0].get_color())
-    ax[0].axhspan(35, 45, color="0.9", label="railway ballast, 35-45 deg")
     for a in (39.5, 44.5):
         ax[0].axhline(a, color="k", ls=":", lw=0.8)
-    ax[0].set_xlabel("time [s]")
-    ax[0].set_ylabel("flank angle [deg] (dotted: direct-shear angles)")
-    ax[0].legend(fontsize=6)
-    ax[1].set_xlabel("time [s]")
-    ax[1].set_ylabel("grains' rms speed [mm/s] (alpha > alpha_c0/2)")
-    ax[1].set_title("heaps on first-order balanced faces, gravity ramp", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    _flank_figure(fig, ax, path, "flank angle [deg] (dotted: direct-shear angles)",
+                  "grains' rms speed [mm/s] (alpha > alpha_c0/2)", "heaps on first-order balanced faces, gravity ramp", 6)
 
 def deposits():
     """The deposit examples and studies (slow: about half an hour on 2 cores)."""
