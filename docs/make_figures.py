@@ -679,7 +679,6 @@ def _flank_figure(fig, ax, path, left, right, title, legend):
     plt.close(fig)
 
 
-
 #: materials of the heaps of ``heaps_first_order``: threshold drop and the matching loose friction
 HEAP_MATERIALS = {
     "direct shear 39.5 deg (the ballast set)": ["material.threshold_drop=0.045", "relaxation.loose_friction=0.824"],
@@ -711,8 +710,8 @@ def heaps_first_order(path, runs=None):
     case, variant = _heap_ramp_case()
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
     print("| heap | flank at 0 / 1 / 4 / end [deg] | end [s] | apex drop [m] | surface moved over the last "
-          "second [cells] | grains' rms speed at the end [mm/s] |")
-    print("|---|---|---|---|---|---|")
+          "second [cells] | grains' rms speed at the end [mm/s] | median bulk q/p at 1 s / end |")
+    print("|---|---|---|---|---|---|---|")
     for label, (material, angle, end, cells) in HEAP_FIRST_ORDER_RUNS.items():
         if runs is not None:
             ds = runs[label]
@@ -732,14 +731,18 @@ def heaps_first_order(path, runs=None):
         last = int(np.argmin(np.abs(t - (t[-1] - 1.0))))
         moved = np.max(np.abs(prof[-1][1] - prof[last][1])) / dy
         at = [flank[int(np.argmin(np.abs(t - x)))] for x in (0.0, 1.0, 4.0)] + [flank[-1]]
+        states = [heap_stress_state(ds, k) for k in (int(np.argmin(np.abs(t - 1.0))), len(t) - 1)]
+        ratio = " / ".join(f"{np.median(st['ratio'][st['bulk']]):.2f}" for st in states)
         print(f"| {label}, {cells.replace(',', ' x ')} | " + " / ".join(f"{a:.1f}" for a in at)
-              + f" | {t[-1]:.0f} | {prof[0][1].max() - prof[-1][1].max():.3f} | {moved:.2f} | {1e3 * speed[-1]:.1f} |")
+              + f" | {t[-1]:.0f} | {prof[0][1].max() - prof[-1][1].max():.3f} | {moved:.2f} | {1e3 * speed[-1]:.1f} "
+              + f"| {ratio} |")
         line = ax[0].plot(t, flank, "-" if cells == "48,16" else "--", label=f"{label}, {cells.replace(',', ' x ')}")
         ax[1].semilogy(t[1:], 1e3 * np.array(speed[1:]), line[0].get_linestyle(), color=line[0].get_color())
     for a in (39.5, 44.5):
         ax[0].axhline(a, color="k", ls=":", lw=0.8)
     _flank_figure(fig, ax, path, "flank angle [deg] (dotted: direct-shear angles)",
                   "grains' rms speed [mm/s] (alpha > alpha_c0/2)", "heaps on first-order balanced faces, gravity ramp", 6)
+
 
 def deposits():
     """The deposit examples and studies (slow: about half an hour on 2 cores)."""
