@@ -513,7 +513,7 @@ def _late_flanks(ds, after):
                    "rerun 31.5-41.6): the deposit does not settle; on first-order balanced faces it no longer swings "
                    "but creeps, 39.0 at 3 s to 31.2 at 10 s on 48 x 20, and holds at 32.0-33.1 from 3 to 10 s on "
                    "96 x 40, below the ballast range; direct-shear angles of 44.5 and 49.8 degrees end at 33-35 "
-                   "there too (docs/piles.md)")
+                   "there too, and on 192 x 80 the flank is at 25 degrees at 3 s (docs/piles.md)")
 def test_ballast_parameter_set_gives_a_flank_of_35_to_45_degrees(tmp_path):
     """The candidate ballast set (examples/column_collapse_ballast_2d.toml, full size, 3 s; 10-18 min
     here, direct-shear angle 39.5 degrees): the deposit's flank, every snapshot of the last second, lies
