@@ -693,6 +693,7 @@ HEAP_FIRST_ORDER_RUNS = {  # label: (material, heap angle [deg], end [s], cells)
     "39.5: 30 deg heap": ("direct shear 39.5 deg (the ballast set)", 30.0, 10.0, "48,16"),
     "39.5: 38 deg heap": ("direct shear 39.5 deg (the ballast set)", 38.0, 10.0, "48,16"),
     "39.5: 50 deg heap": ("direct shear 39.5 deg (the ballast set)", 50.0, 10.0, "48,16"),
+    "39.5: 50 deg heap (fine)": ("direct shear 39.5 deg (the ballast set)", 50.0, 10.0, "96,32"),
 }
 
 
@@ -701,7 +702,7 @@ def heaps_first_order(path, runs=None):
     materials, on well-balanced first-order acoustic faces with ``surface_distortion = "contact"`` and
     ``relaxation.loose_grains``: flank angle (``repose.angle_of_repose`` of the ``alpha_c0/2`` contour)
     and the grains' rms speed against time, for heaps below and above the material's direct-shear angle
-    (docs/piles.md; about 25 minutes on 2 cores).  ``runs``: the datasets of ``HEAP_FIRST_ORDER_RUNS``
+    (docs/piles.md; about 40 minutes on 2 cores).  ``runs``: the datasets of ``HEAP_FIRST_ORDER_RUNS``
     by label, if already computed."""
     import matplotlib.pyplot as plt
 
