@@ -645,9 +645,7 @@ def collapse_first_order(path, runs=None):
             return value(int(np.argmin(np.abs(t - x)))) if x <= t[-1] + 1e-9 else "-"
 
         def rms(k):
-            s = ds.isel(time=k)
-            dense = s.volume_fraction.values > level
-            return f"{1e3 * np.sqrt(np.mean((s.velocity_x.values ** 2 + s.velocity_y.values ** 2)[dense])):.1f}"
+            return f"{1e3 * _grains_rms_speed(ds, k, level):.1f}"
 
         print(f"| {label} | {late.min():.1f}-{late.max():.1f} | "
               + " / ".join(at(x, lambda k: f"{angle[k]:.1f}") for x in (3, 5, 10)) + " | "
@@ -661,6 +659,13 @@ def collapse_first_order(path, runs=None):
     ax[0].set_ylim(20, 60)
     _flank_figure(fig, ax, path, "flank angle [deg]", "kinetic energy / peak (dotted: alpha > alpha_c0/2)",
                   "column_collapse_ballast_2d", 7)
+
+
+def _grains_rms_speed(ds, k, level):
+    """rms speed [m/s] of snapshot ``k`` over the cells holding grains (``alpha > level``), not the dust."""
+    s = ds.isel(time=k)
+    grains = s.volume_fraction.values > level
+    return float(np.sqrt(np.mean((s.velocity_x.values ** 2 + s.velocity_y.values ** 2)[grains])))
 
 
 def _flank_figure(fig, ax, path, left, right, title, legend):
@@ -724,11 +729,7 @@ def heaps_first_order(path, runs=None):
         dy = float(ds.y[1] - ds.y[0])
         prof = [repose.deposit(ds, 1, [0.0], level, time=k) for k in range(len(t))]
         flank = np.array([repose.angle_of_repose(r, h).angle for r, h in prof])
-        speed = []
-        for k in range(len(t)):
-            s = ds.isel(time=k)
-            dense = s.volume_fraction.values > level
-            speed.append(np.sqrt(np.mean((s.velocity_x.values ** 2 + s.velocity_y.values ** 2)[dense])))
+        speed = [_grains_rms_speed(ds, k, level) for k in range(len(t))]
         last = int(np.argmin(np.abs(t - (t[-1] - 1.0))))
         moved = np.max(np.abs(prof[-1][1] - prof[last][1])) / dy
         at = [flank[int(np.argmin(np.abs(t - x)))] for x in (0.0, 1.0, 4.0)] + [flank[-1]]
