@@ -122,8 +122,12 @@ def rsqrt(x):
 
     Energy laws with half-integer powers (Hertz: ``delta^(5/2) = delta^3 rsqrt(delta)``)
     then differentiate into polynomials of ``delta`` and ``rsqrt(delta)``.
+
+    Computed as ``sqrt(x) / x``: XLA:CPU's float64 ``rsqrt`` (and ``1/sqrt(x)``, which its
+    simplifier turns into one) costs 2.4 ns per element here against 0.6 for a square root and a
+    division (measured over 10^6 cells, docs/performance.md).  ``x > 0`` (callers guard 0).
     """
-    return jax.lax.rsqrt(x)
+    return jnp.sqrt(x) / x
 
 
 @rsqrt.defjvp
