@@ -81,3 +81,51 @@ def test_inverse_pressure_and_riemann_invariant():
     np.testing.assert_allclose(
         thermo.riemann_invariant_increment(mat, rho[1], rho[2]), mat.riemann_invariant_increment(rho[1], rho[2]), rtol=1e-6
     )
+
+
+def test_fast_elementary_functions_match_numpy_to_a_few_ulp():
+    """``thermo.rsqrt`` and the Gaussian shape law's ``1 - exp(-x)`` are written with faster XLA:CPU
+    operations (docs/performance.md); their values and derivatives are those of the functions."""
+    import jax
+
+    from hertzflow.materials.granular import saturating_exponential
+
+    eps = np.finfo(np.float64).eps
+    x = np.concatenate([np.logspace(-300, 300, 2001), np.random.default_rng(3).uniform(0.0, 4.0, 2000)])
+    r = np.asarray(jax.jit(thermo.rsqrt)(jnp.asarray(x)))
+    assert np.max(np.abs(r * np.sqrt(x) - 1.0)) < 4 * eps
+    mid = x[(x > 1e-200) & (x < 1e200)]
+    dr = np.asarray(jax.jit(jax.vmap(jax.grad(thermo.rsqrt)))(jnp.asarray(mid)))
+    assert np.allclose(dr, -0.5 * mid ** -1.5, rtol=8 * eps, atol=0.0)
+
+    y = np.concatenate([np.logspace(-300, 1.5, 2001), np.random.default_rng(4).uniform(0.0, 30.0, 2000)])
+    phi = np.asarray(jax.jit(saturating_exponential)(jnp.asarray(y)))
+    assert np.max(np.abs(phi / -np.expm1(-y) - 1.0)) < 4 * eps
+    grad = jax.jit(jax.vmap(jax.grad(saturating_exponential)))
+    curv = jax.jit(jax.vmap(jax.grad(jax.grad(saturating_exponential))))
+    # the derivatives exp(-y) and -exp(-y) come as 1 - phi: to the round-off of 1, relative where not small
+    for fn, sign in ((grad, 1.0), (curv, -1.0)):
+        got = np.asarray(fn(jnp.asarray(y)))
+        assert np.max(np.abs(got - sign * np.exp(-y))) < 4 * eps
+        near = y < 5.0
+        assert np.allclose(got[near], sign * np.exp(-y[near]), rtol=1e-12, atol=0.0)
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_inverse_cube_root_and_roots_to_a_few_ulp(dtype):
+    import jax
+
+    eps = np.finfo(dtype).eps
+    big = 250 if dtype == np.float64 else 30
+    x = np.concatenate([np.logspace(-big, big, 4001), np.random.default_rng(5).uniform(0.05, 2.0, 4000)]).astype(dtype)
+    y = np.asarray(jax.jit(thermo.inverse_cube_root)(jnp.asarray(x)), np.float64)
+    exact = np.cbrt(x.astype(np.float64)) ** -1 if dtype == np.float32 else 1.0 / np.cbrt(x.astype(np.longdouble))
+    assert np.max(np.abs(y / exact - 1.0)) < 3 * eps
+    for d, ref in ((1, lambda v: v), (2, np.sqrt), (3, np.cbrt)):
+        r = np.asarray(jax.jit(lambda v: thermo.root(v, d))(jnp.asarray(x)), np.float64)
+        assert np.max(np.abs(r / ref(x.astype(np.float64)) - 1.0)) < 4 * eps, d
+    if dtype == np.float64:
+        mid = x[(x > 1e-60) & (x < 1e60)]
+        g = np.asarray(jax.jit(jax.vmap(jax.grad(thermo.inverse_cube_root)))(jnp.asarray(mid)))
+        c = np.cbrt(mid)
+        assert np.allclose(g, -1.0 / (3.0 * mid * c), rtol=16 * eps, atol=0.0)

@@ -560,7 +560,7 @@ class Hyperelastic:
             return q
         A = self.distortion(q)
         det = determinant(A)
-        s = det ** (1.0 / d)
+        s = thermo.root(det, d)
         Ah = [[A[i][j] / s for j in range(d)] for i in range(d)]
         R = _polar_rotation(Ah)
         g2 = shear_strain_squared(A)
@@ -580,16 +580,17 @@ class Hyperelastic:
             fl = jnp.where(self.loose_time > 0, -jnp.expm1(-dt / jnp.maximum(self.loose_time, 1e-300)), 1.0)
             theta = jnp.where(loose, jnp.maximum(theta, fl), theta)
         B = [[(1.0 - theta) * Ah[i][j] + theta * R[i][j] for j in range(d)] for i in range(d)]
-        scale = s / determinant(B) ** (1.0 / d)
+        det_b = determinant(B)
+        scale = s / thermo.root(det_b, d)
         # a distortion that is no longer invertible (det A <= 0: dilute grains sheared by a
         # flux difference) cannot be relaxed keeping det A: such cells restart isotropic
-        iso = (q[0] / self.reference_density) ** (1.0 / d)
+        iso = thermo.root(q[0] / self.reference_density, d)
         if self.loose_relaxation:
             # loose grains forget the volume of their distortion too (rho_0 det A -> rho): it drifts from
             # the density where no energy holds it, and a cell coming into contact brought the drift with
             # it (measured: |A| ~ 1e5 and a heap failing at 2.5 s, docs/piles.md)
             scale = jnp.where(loose, scale * (iso / s) ** fl, scale)
-        broken = ~(det > 0.0) | ~jnp.isfinite(scale)
+        broken = ~(det > 0.0) | ~(det_b > 0.0) | ~jnp.isfinite(scale)
         out = q
         for i in range(d):
             for j in range(d):

@@ -38,6 +38,7 @@ identically and this material *is* the Hertz material.
 """
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 
 from ..pytree import pytree_dataclass, static
@@ -46,6 +47,25 @@ from .base import register_material
 from .hertz import HertzMaterial
 
 SHEAR_LAWS = ("gaussian", "rational", "linear-saturating")
+
+
+@jax.custom_jvp
+def saturating_exponential(x):
+    """``1 - exp(-x)`` (``-expm1(-x)``), accurate for small ``x``, as ``2 tanh(x/2) / (1 + tanh(x/2))``.
+
+    XLA:CPU's float64 ``expm1`` costs 2.5 ns per element here, its ``tanh`` 1.2 (10^6 elements,
+    within 2.4 ulp of ``numpy.expm1`` for ``x`` in 1e-300..30); the derivative ``exp(-x)`` is
+    ``1 - phi``, so every derivative of the energy is a polynomial in ``phi``.
+    """
+    t = jnp.tanh(0.5 * x)
+    return 2.0 * t / (1.0 + t)
+
+
+@saturating_exponential.defjvp
+def _saturating_exponential_jvp(primals, tangents):
+    (x,), (dx,) = primals, tangents
+    phi = saturating_exponential(x)
+    return phi, (1.0 - phi) * dx
 
 
 def determinant(A):
@@ -75,7 +95,11 @@ def shear_strain_squared(A):
     ok = det > 0.0
     ds = jnp.where(ok, det, 1.0)
     fro = sum(A[i][j] * A[i][j] for i in range(d) for j in range(d))
-    scale = 1.0 / ds if d == 2 else ds ** (-2.0 / 3.0)
+    if d == 2:
+        scale = 1.0 / ds
+    else:
+        y = thermo.inverse_cube_root(ds)
+        scale = y * y
     return jnp.where(ok, fro * scale - d, 0.0)
 
 
@@ -121,7 +145,7 @@ class GranularMaterial(HertzMaterial):
         """``phi`` as a function of ``gamma_s^2`` (bounded by 1, ``phi(0) = 0``)."""
         x = gamma2 / (self.shear_scale * self.shear_scale)
         if self.shear_law == "gaussian":
-            return -jnp.expm1(-x)
+            return saturating_exponential(x)
         if self.shear_law == "rational":
             return x / (1.0 + x)
         if self.shear_law == "linear-saturating":

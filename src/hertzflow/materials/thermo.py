@@ -130,6 +130,49 @@ def rsqrt(x):
     return jnp.sqrt(x) / x
 
 
+@jax.custom_jvp
+def inverse_cube_root(x):
+    """``x^(-1/3)`` for ``x > 0`` (subnormal ``x`` is taken as the smallest normal number).
+
+    XLA:CPU's ``x ** (-1/3)`` (a ``power``) costs 7-11 ns per element here and is 59 ulp off;
+    ``cbrt`` 8-12 ns.  Here: the classical exponent-halving seed on the high 32 bits (within 11 %),
+    then Newton's division-free ``y (4 - x y^3) / 3`` (five steps in float64, four in float32):
+    2.5 ns and 1.5 ulp (docs/performance.md).  The derivative ``-y^4/3`` is a product.
+    """
+    dtype = jnp.result_type(x)
+    f64 = dtype == jnp.float64
+    x = jnp.maximum(x, jnp.finfo(dtype).tiny)
+    if f64:  # the seed from the high word (exponent and 20 bits of mantissa), divided by 3 as a product
+        u = jnp.uint64
+        hi = jax.lax.bitcast_convert_type(x, u) >> u(32)
+        third = (hi * u(0xAAAAAAAB)) >> u(33)  # hi // 3, exact for hi < 2^32
+        y = jax.lax.bitcast_convert_type((u(0x5540A3D7) - third) << u(32), jnp.float64)
+    else:
+        i = jax.lax.bitcast_convert_type(x, jnp.int32)
+        y = jax.lax.bitcast_convert_type(jnp.int32(0x54AFC963) - i // 3, dtype)
+    for _ in range(5 if f64 else 4):
+        y = y * (4.0 - x * y * y * y) * (1.0 / 3.0)
+    return y
+
+
+@inverse_cube_root.defjvp
+def _inverse_cube_root_jvp(primals, tangents):
+    (x,), (t,) = primals, tangents
+    y = inverse_cube_root(x)
+    y2 = y * y
+    return y, (-1.0 / 3.0) * y2 * y2 * t
+
+
+def root(x, d):
+    """``x^(1/d)`` for ``d`` = 1, 2, 3 (``x > 0``) without XLA's ``power``: ``x``, ``sqrt(x)``, ``x y^2``."""
+    if d == 1:
+        return x
+    if d == 2:
+        return jnp.sqrt(x)
+    y = inverse_cube_root(x)
+    return x * y * y
+
+
 @rsqrt.defjvp
 def _rsqrt_jvp(primals, tangents):
     (x,), (t,) = primals, tangents
