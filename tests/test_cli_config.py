@@ -28,6 +28,7 @@ BAD = [
     ('numerics.flux="roe"', "numerics.flux = 'roe'"),
     ('grid.cells="many"', "grid.cells = 'many'"),
     ("grid.cells=[2]", "grid.cells[0] = 2"),
+    ("grid.cells=[100000000000]", "grid.cells = [100000000000]: 1e+11 cells of 2 variables need at least"),
     ("grid.upper=[-30.0]", "grid.upper[0] = -30.0"),
     ('material.energy="full"', "material.gruneisen"),
     ('boundary.x_lower="periodic"', "periodic must be set on both faces"),

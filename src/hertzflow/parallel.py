@@ -11,6 +11,8 @@ one process per host; every process computes, process 0 writes the files).
 """
 from __future__ import annotations
 
+import os
+
 import jax
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
@@ -40,6 +42,44 @@ def plan(cfg, grid):
                 f"parallel.devices = {n}: must divide grid.cells[{axis}] = {n_cells} (cells per device must be equal)"
             )
     return n, axis
+
+
+#: the time loop holds at least this many copies of the state (old and new state, face states,
+#: fluxes); measured totals are 10-27 copies (docs/performance.md, "Memory per cell")
+LOOP_STATE_COPIES = 4
+
+
+def device_memory(device=None):
+    """Bytes a device can hold: its allocator's limit (GPUs), else this host's physical memory."""
+    device = device or jax.devices()[0]
+    try:
+        stats = device.memory_stats() or {}
+    except Exception:  # CPU clients may not report
+        stats = {}
+    if stats.get("bytes_limit"):
+        return int(stats["bytes_limit"])
+    try:
+        return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_memory(grid, nvar, itemsize, devices):
+    """Refuse, before any compute, a grid whose state cannot fit: ``LOOP_STATE_COPIES`` copies of
+    ``nvar`` values per cell over ``devices`` devices against one device's memory."""
+    limit = device_memory()
+    if not limit:
+        return
+    cells = int(np.prod(grid.cells))
+    need = LOOP_STATE_COPIES * nvar * itemsize * cells / devices
+    if need > limit:
+        largest = int(limit * devices / (LOOP_STATE_COPIES * nvar * itemsize))
+        raise CaseError(
+            f"grid.cells = {list(grid.cells)}: {cells:.3g} cells of {nvar} variables need at least "
+            f"{need / 2**30:.3g} GiB per device in the time loop ({LOOP_STATE_COPIES} copies of the state), "
+            f"and a {jax.default_backend()} device here has {limit / 2**30:.3g} GiB: at most about {largest:.3g} cells "
+            f"(docs/performance.md, 'Memory per cell', gives the measured need per model)"
+        )
 
 
 def sharding(n, axis, dim):

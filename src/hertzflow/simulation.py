@@ -58,9 +58,11 @@ class Simulation:
         devices, _ = parallel.plan(cfg, assemble.build_grid(cfg))  # device errors before any compute
         dtype = jnp.float32 if cfg.numerics.precision == "float32" else jnp.float64
         eq = cast_floats(assemble.build_equations(cfg), dtype)
+        grid = assemble.build_grid(cfg)
+        parallel.check_memory(grid, eq.nvar, jnp.dtype(dtype).itemsize, devices)  # before any array is made
         faces = cast_floats(assemble.build_faces(cfg), dtype)
         scheme = assemble.build_scheme(cfg, devices)
-        return cls(cfg, resolved, assemble.build_grid(cfg), eq, faces, scheme, dtype)
+        return cls(cfg, resolved, grid, eq, faces, scheme, dtype)
 
     # -- state <-> output fields ----------------------------------------------
     def initial_state(self):
