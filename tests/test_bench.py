@@ -30,3 +30,14 @@ def test_bench_granular_cases(tmp_path):
     assert code == 0
     rows = [json.loads(line) for line in out.read_text().splitlines()]
     assert [r["shape"] for r in rows] == [[8, 8]]
+
+
+def test_bench_skips_a_grid_that_cannot_fit_in_memory(tmp_path, capsys):
+    """Cells per axis apply to every axis: 10^6 in 2D is 10^12 cells, refused before any array is made."""
+    out = tmp_path / "r.jsonl"
+    code = cli.main(["bench", "--cases", "euler-2d", "--sizes", "1000000", "--steps", "2",
+                     "--precision", "float64", "--no-peer", "--out", str(out)])
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert "failed: grid.cells = [1000000, 1000000]" in printed and "GiB" in printed
+    assert not out.exists() or not out.read_text().strip()

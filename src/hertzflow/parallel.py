@@ -49,9 +49,10 @@ def plan(cfg, grid):
 LOOP_STATE_COPIES = 4
 
 
-def device_memory(device=None):
-    """Bytes a device can hold: its allocator's limit (GPUs), else this host's physical memory."""
-    device = device or jax.devices()[0]
+def device_memory():
+    """Bytes one device can hold: its allocator's limit (GPUs), else this host's physical memory
+    shared by its local devices (CPU devices split from one host share it)."""
+    device = jax.devices()[0]
     try:
         stats = device.memory_stats() or {}
     except Exception:  # CPU clients may not report
@@ -59,14 +60,15 @@ def device_memory(device=None):
     if stats.get("bytes_limit"):
         return int(stats["bytes_limit"])
     try:
-        return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+        host = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     except (ValueError, OSError, AttributeError):
         return None
+    return int(host / max(1, len(jax.local_devices())))
 
 
 def check_memory(grid, nvar, itemsize, devices):
     """Refuse, before any compute, a grid whose state cannot fit: ``LOOP_STATE_COPIES`` copies of
-    ``nvar`` values per cell over ``devices`` devices against one device's memory."""
+    ``nvar`` values per cell, split over ``devices`` devices, against one device's memory."""
     limit = device_memory()
     if not limit:
         return

@@ -152,6 +152,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
 
     from .. import __version__
+    from ..io.config import CaseError
 
     import jax
 
@@ -168,7 +169,7 @@ def main(argv=None):
             for prec in args.precision:
                 try:
                     cups, comp, sim = bench_hertzflow(case, n, args.steps, prec, args.devices)
-                except RuntimeError as err:  # a configuration that cannot run: say so, go on
+                except (RuntimeError, CaseError) as err:  # a configuration that cannot run (or fit): say so, go on
                     print(f"{'hertzflow (JAX)':22s} {case:14s} {n:>11} {prec:>9s} {args.devices:7d}  failed: {err}")
                     continue
                 rows.append(dict(code="hertzflow", case=case, cells=sim.grid.size, shape=list(sim.grid.cells),

@@ -54,7 +54,7 @@ def saturating_exponential(x):
     """``1 - exp(-x)`` (``-expm1(-x)``), accurate for small ``x``, as ``2 tanh(x/2) / (1 + tanh(x/2))``.
 
     XLA:CPU's float64 ``expm1`` costs 2.5 ns per element here, its ``tanh`` 1.2 (10^6 elements,
-    within 2.4 ulp of ``numpy.expm1`` for ``x`` in 1e-300..30); the derivative ``exp(-x)`` is
+    within 2.2 ulp of ``numpy.expm1`` for ``x`` in 1e-300..30); the derivative ``exp(-x)`` is
     ``1 - phi``, so every derivative of the energy is a polynomial in ``phi``.
     """
     t = jnp.tanh(0.5 * x)

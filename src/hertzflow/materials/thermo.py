@@ -135,9 +135,10 @@ def inverse_cube_root(x):
     """``x^(-1/3)`` for ``x > 0`` (subnormal ``x`` is taken as the smallest normal number).
 
     XLA:CPU's ``x ** (-1/3)`` (a ``power``) costs 7-11 ns per element here and is 59 ulp off;
-    ``cbrt`` 8-12 ns.  Here: the classical exponent-halving seed on the high 32 bits (within 11 %),
+    ``cbrt`` 8-12 ns.  Here: the classical exponent-dividing seed on the high 32 bits (within 11 %),
     then Newton's division-free ``y (4 - x y^3) / 3`` (five steps in float64, four in float32):
-    2.5 ns and 1.5 ulp (docs/performance.md).  The derivative ``-y^4/3`` is a product.
+    1.0 ns and 1.5 ulp, in one loop fusion with its users (docs/performance.md).  The derivative
+    ``-y^4/3`` is a product.
     """
     dtype = jnp.result_type(x)
     f64 = dtype == jnp.float64
