@@ -55,10 +55,10 @@ class Simulation:
         cfg, resolved = load_case(case, overrides)
         from . import parallel
 
-        devices, _ = parallel.plan(cfg, assemble.build_grid(cfg))  # device errors before any compute
+        grid = assemble.build_grid(cfg)
+        devices, _ = parallel.plan(cfg, grid)  # device errors before any compute
         dtype = jnp.float32 if cfg.numerics.precision == "float32" else jnp.float64
         eq = cast_floats(assemble.build_equations(cfg), dtype)
-        grid = assemble.build_grid(cfg)
         parallel.check_memory(grid, eq.nvar, jnp.dtype(dtype).itemsize, devices)  # before any array is made
         faces = cast_floats(assemble.build_faces(cfg), dtype)
         scheme = assemble.build_scheme(cfg, devices)
