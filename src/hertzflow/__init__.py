@@ -7,15 +7,21 @@ import os
 
 
 def _tune_xla_cpu():
-    """Disable XLA:CPU's YNNPACK fusions for the versions where we measured them.
+    """XLA:CPU settings for the versions where we measured them (docs/performance.md).
 
-    With jaxlib 0.10 the YNN fusion pass splits element-wise equation-of-state
-    code inside reductions (the CFL time step) into one materialised array per
-    operation: a max over the sound speed of 10^6 cells took 30 ms instead of
-    3.4 ms (docs/performance.md).  Only set for measured jaxlib versions (an
-    unknown flag aborts XLA), never over a user's own setting, and only takes
-    effect if no JAX computation ran before ``import hertzflow``.
-    Opt out with ``HERTZFLOW_XLA_DEFAULTS=0``.
+    With jaxlib 0.10:
+
+    * YNNPACK fusions off.  The YNN fusion pass splits element-wise equation-of-state
+      code inside reductions (the CFL time step) into one materialised array per
+      operation: a max over the sound speed of 10^6 cells took 30 ms instead of 3.4 ms.
+    * ``optimization_barrier`` kept.  XLA:CPU removes every barrier before fusion
+      (its pass ``cse_barrier_expander``), so :func:`hertzflow.xla.materialize` could not
+      hold a shared intermediate in memory; with the barriers kept the 3D granular step
+      does a third fewer operations.
+
+    Only set for measured jaxlib versions (an unknown flag aborts XLA), never over a
+    user's own setting of either flag, and only takes effect if no JAX computation ran
+    before ``import hertzflow``.  Opt out with ``HERTZFLOW_XLA_DEFAULTS=0``.
     """
     if os.environ.get("HERTZFLOW_XLA_DEFAULTS", "1") == "0":
         return
@@ -25,9 +31,14 @@ def _tune_xla_cpu():
         version = jaxlib.__version__
     except Exception:  # pragma: no cover
         return
+    if not version.startswith("0.10."):
+        return
     flags = os.environ.get("XLA_FLAGS", "")
-    if version.startswith("0.10.") and "xla_cpu_experimental_ynn_fusion_type" not in flags:
-        os.environ["XLA_FLAGS"] = (flags + " --xla_cpu_experimental_ynn_fusion_type=").strip()
+    if "xla_cpu_experimental_ynn_fusion_type" not in flags:
+        flags += " --xla_cpu_experimental_ynn_fusion_type="
+    if "xla_disable_hlo_passes" not in flags:
+        flags += " --xla_disable_hlo_passes=cse_barrier_expander"
+    os.environ["XLA_FLAGS"] = flags.strip()
 
 
 _tune_xla_cpu()

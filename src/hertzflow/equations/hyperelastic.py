@@ -57,6 +57,7 @@ from ..materials import thermo
 from ..materials.granular import determinant, shear_strain_squared
 from ..numerics.fluxes import paired
 from ..pytree import pytree_dataclass, static
+from ..xla import materialize
 from .base import register_equations
 
 
@@ -692,8 +693,13 @@ def _eigen_bounds(M):
         lo, hi = half - r, half + r
         rad = jnp.where(cplx, jnp.sqrt(jnp.abs(det)), jnp.maximum(jnp.abs(lo), jnp.abs(hi)))
         return jnp.where(cplx, half, lo), rad, cplx
-    # d = 3: symmetric part, trigonometric closed form (Smith 1961)
+    # d = 3: symmetric part, trigonometric closed form (Smith 1961).  The six entries are
+    # materialised: otherwise XLA:CPU fuses their forward derivatives of the stress (about 330
+    # operations per entry and face state) into each of the several fusions that the closed form's
+    # divisions, square roots and acos split it into.  A third fewer operations per 3D step,
+    # 0.3 -> 0.4 M cell-updates/s (docs/performance.md, "Materialising on XLA:CPU").
     S = [[0.5 * (M[i][j] + M[j][i]) for j in range(3)] for i in range(3)]
+    S = materialize(S)
     lo, hi = _sym3_extremes(S)
     rad = jnp.maximum(jnp.abs(lo), jnp.abs(hi))
     return lo, rad, jnp.zeros(jnp.shape(lo), bool)

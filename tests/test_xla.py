@@ -1,0 +1,36 @@
+"""hertzflow.xla: a materialised value is the same value, and XLA:CPU keeps the barrier."""
+import jax
+import jax.numpy as jnp
+import jaxlib
+import numpy as np
+import pytest
+
+from hertzflow import xla
+
+
+def test_materialize_is_the_identity_for_values_and_derivatives():
+    def f(x):
+        y = jnp.sin(x) * x
+        (z,) = xla.materialize((y,))
+        return jnp.exp(z) + z * z
+
+    def g(x):
+        y = jnp.sin(x) * x
+        return jnp.exp(y) + y * y
+
+    x = jnp.linspace(0.1, 2.0, 7)
+    np.testing.assert_array_equal(jax.jit(f)(x), jax.jit(g)(x))
+    np.testing.assert_allclose(jax.jvp(f, (x,), (jnp.ones_like(x),))[1],
+                               jax.jvp(g, (x,), (jnp.ones_like(x),))[1], rtol=1e-15)
+    np.testing.assert_allclose(jax.grad(lambda x: f(x).sum())(x), jax.grad(lambda x: g(x).sum())(x), rtol=1e-15)
+
+
+@pytest.mark.skipif(not jaxlib.__version__.startswith("0.10."), reason="the XLA:CPU setting is for jaxlib 0.10")
+def test_import_keeps_the_barriers_through_xla_cpu_fusion():
+    """Without ``--xla_disable_hlo_passes=cse_barrier_expander`` XLA:CPU deletes every barrier before
+    fusion and ``materialize`` does nothing; ``import hertzflow`` sets it (unless the user set the flag)."""
+    if jax.default_backend() != "cpu":
+        pytest.skip("XLA:CPU only")
+    assert xla.barriers_kept()
+    text = jax.jit(lambda x: jnp.sin(xla.materialize(2.0 * x)) + 1.0).lower(jnp.ones(64)).compile().as_text()
+    assert "opt-barrier(" in text
