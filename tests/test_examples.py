@@ -40,8 +40,8 @@ COARSE.update({
 # responds more to round-off in the shear invariant: its surface cells sit at the contact threshold, and
 # the 1.5-ulp cube root that replaced a 59-ulp power (2026-12-18) moved its fingerprint by 1.4e-3 of the
 # scale (column_collapse_3d: 9.6e-4), and holding the 3D eigenvalue bound's symmetric matrix in memory
-# (`hertzflow.xla.materialize`, which moves where XLA contracts multiply-adds) moved column_collapse_3d by
-# 7.5e-4 (ballast_track_3d: 1.4e-7).  Other CPUs
+# and its cube roots (`hertzflow.xla.materialize`, which moves where XLA contracts multiply-adds) moved
+# column_collapse_3d's extremes by up to 2.1e-3 and its means by 3e-6 (ballast_track_3d: 1.4e-7).  Other CPUs
 # round differently (FMA, vector widths: the ballast fingerprint of one VM failed on another at 1e-6), at
 # about 1e-16, so these compare each number within a tenth of that response times the field's scale.
 ROUND_OFF = {"ballast_track_2d": 2.4e-6, "column_collapse_2d": 3.1e-5, "column_collapse_3d": 2.1e-4,

@@ -17,7 +17,7 @@ def _tune_xla_cpu():
     * ``optimization_barrier`` kept.  XLA:CPU removes every barrier before fusion
       (its pass ``cse_barrier_expander``), so :func:`hertzflow.xla.materialize` could not
       hold a shared intermediate in memory; with the barriers kept the 3D granular step
-      does a third fewer operations.
+      does half the operations and runs 1.75 times faster.
 
     Only set for measured jaxlib versions (an unknown flag aborts XLA), never over a
     user's own setting of either flag, and only takes effect if no JAX computation ran

@@ -3,11 +3,12 @@
 :func:`materialize` holds values in memory at a point of the computation.  XLA's loop
 fusion computes each output element of a fusion from the step's inputs, recomputing
 whatever the element needs; a large intermediate that several fusions read is
-recomputed in each of them.  On XLA:CPU the 3D acoustic tensor is such a value (its
+recomputed in each of them.  On XLA:CPU the 3D acoustic matrix is such a value (its
 forward derivatives of the stress: hundreds of operations per entry), read by every
-fusion of the eigenvalue bound.  The barrier is kept only where ``import hertzflow``
-turned off XLA:CPU's ``cse_barrier_expander`` (jaxlib 0.10, see ``_tune_xla_cpu``);
-elsewhere XLA drops it and the value is recomputed, with the same result.
+fusion of the eigenvalue bound; so are the cube roots of the 3D shear invariant.  The
+barrier is kept only where ``import hertzflow`` turned off XLA:CPU's
+``cse_barrier_expander`` (jaxlib 0.10, see ``_tune_xla_cpu``); elsewhere XLA drops it
+and the value is recomputed, with the same result (docs/performance.md).
 """
 from __future__ import annotations
 

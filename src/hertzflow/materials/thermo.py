@@ -21,6 +21,8 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from ..xla import materialize
+
 
 def _jvp1(f, x):
     return jax.jvp(f, (x,), (jnp.ones_like(x),))
@@ -159,7 +161,9 @@ def inverse_cube_root(x):
 @inverse_cube_root.defjvp
 def _inverse_cube_root_jvp(primals, tangents):
     (x,), (t,) = primals, tangents
-    y = inverse_cube_root(x)
+    # held in memory where derivatives are taken: the 3D acoustic matrix reads y in many fusions,
+    # each of which would redo the seed and the Newton steps (3D max_speed 6.9 -> 6.2 ms on 32^3)
+    y = materialize(inverse_cube_root(x))
     y2 = y * y
     return y, (-1.0 / 3.0) * y2 * y2 * t
 
