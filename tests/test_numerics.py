@@ -244,6 +244,7 @@ def test_3d_conservation_periodic():
 
 
 @pytest.mark.parametrize("base, over", [
+    ("riemann_1d", ["grid.cells=[37]"]),  # 1D: a row is one cell
     ("sod", ["grid.lower=[0.0, 0.0]", "grid.upper=[1.0, 1.0]", "grid.cells=[37, 4]"]),
     ("ballast_track_2d", ["grid.cells=[36, 8]"]),  # granular at rest, gravity along y, sleeper faces
     # granular in motion, its distortion seeded with grid-scale noise that the curl cleaning acts on
@@ -280,6 +281,21 @@ def test_strips_give_the_one_pass_result(base, over):
     err = np.max(np.abs(out[1] - out[0]), axis=tuple(range(1, out[0].ndim))) / scale
     assert np.all(err < 1e-13), err
     assert not np.array_equal(out[0], np.asarray(q0))  # the state moved
+
+
+def test_strips_are_on_by_default_where_they_were_measured_to_pay():
+    """1D in float64 and 2D strip by default; 1D in float32 keeps one pass (no gain measured)."""
+    from hertzflow.cases import EXAMPLES
+    from hertzflow.numerics.step import strip_rows
+
+    def rows(base, over):
+        sim = Simulation.from_case(EXAMPLES / f"{base}.toml", over)
+        return strip_rows(sim.scheme, tuple(sim.grid.cells))
+
+    assert rows("riemann_1d", ["grid.cells=[1000000]"]) == 32768
+    assert rows("riemann_1d", ["grid.cells=[1000000]", 'numerics.precision="float32"']) == 0
+    assert rows("riemann_1d", ["grid.cells=[1000]"]) == 0  # fewer cells than two strips: one pass
+    assert rows("sod", ["grid.lower=[0.0, 0.0]", "grid.upper=[1.0, 1.0]", "grid.cells=[512, 512]"]) == 64
 
 
 def test_runs_that_differ_in_scheme_floats_share_one_compiled_loop():

@@ -109,6 +109,9 @@ def build_scheme(cfg: C.CaseConfig, devices: int = 1) -> Scheme:
     CPU device: on a GPU they would serialise the work that its threads share)."""
     n = cfg.numerics
     strips = devices == 1 and jax.default_backend() == "cpu" and not any(cfg.physics.gravity[:1]) and not n.positivity
+    # 1D in float32 keeps one pass: its strips bought nothing here (10^6 cells: 25-47 against 36-46 M/s
+    # one pass), where float64 gains a third (docs/performance.md, "Strips in 1D")
+    strips = strips and not (len(cfg.grid.cells) == 1 and n.precision == "float32")
     return Scheme(
         reconstruction=n.reconstruction, limiter=n.limiter, flux=n.flux, cfl=float(cfg.time.cfl), positivity=n.positivity,
         well_balanced=well_balanced_axes(cfg), lateral_balance=lateral_balance(cfg), vacuum_fraction=float(n.vacuum_fraction),

@@ -185,9 +185,10 @@ class NumericsConfig(_Strict):
     )
     strip_cells: Annotated[int, Field(ge=0, le=100_000_000)] = Field(
         32768,
-        description="2D/3D on one CPU device: compute each step in strips of about this many cells (at least "
+        description="on one CPU device: compute each step in strips of about this many cells (at least "
         "16 rows) along x, so that its intermediates stay in cache (same results; 2D Euler at 512^2: 1.5x "
-        "faster); not with gravity along x or numerics.positivity; 0: one pass",
+        "faster, 1D at 10^6 cells in float64: 1.35x); not with gravity along x, numerics.positivity or "
+        "(no gain measured) 1D in float32; 0: one pass",
     )
 
 

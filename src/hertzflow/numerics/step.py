@@ -116,9 +116,10 @@ def strip_rows(scheme, shape):
     hydrostatic reconstruction or mirrored wall gravity there) and no positivity limiting
     (its fallback spreads over the whole grid); ``assemble.build_scheme`` sets
     ``strip_cells = 0`` otherwise.  Measured on 512^2, 2D Euler: one pass 7.2 M
-    cell-updates/s, strips of 32k cells 13.0 (docs/performance.md).
+    cell-updates/s, strips of 32k cells 13.0; 1D Hertz at 10^6 cells, float64: 22 and 30
+    (docs/performance.md).  In 1D a row is one cell.
     """
-    if scheme.strip_cells <= 0 or len(shape) < 2 or scheme.positivity:
+    if scheme.strip_cells <= 0 or scheme.positivity:
         return 0
     per_row = 1
     for n in shape[1:]:
