@@ -34,3 +34,20 @@ def test_import_keeps_the_barriers_through_xla_cpu_fusion():
     assert xla.barriers_kept()
     text = jax.jit(lambda x: jnp.sin(xla.materialize(2.0 * x)) + 1.0).lower(jnp.ones(64)).compile().as_text()
     assert "opt-barrier(" in text
+
+
+@pytest.mark.skipif(not jaxlib.__version__.startswith("0.10."), reason="the XLA:CPU setting is for jaxlib 0.10")
+def test_the_3d_wave_speed_keeps_its_materialised_matrix():
+    """The 3D eigenvalue bound reads its symmetric acoustic matrix from memory (1.35x on the 3D granular
+    step, docs/performance.md); the 2D bound, one fusion, has no barrier (one there cost 6 %)."""
+    if jax.default_backend() != "cpu":
+        pytest.skip("XLA:CPU only")
+    from hertzflow.bench import CASES, _examples
+    from hertzflow.simulation import Simulation
+
+    for case, n, kept in (("granular-3d", 4, True), ("granular-2d", 8, False)):
+        base, over = CASES[case]
+        sim = Simulation.from_case(_examples() / f"{base}.toml", over(n))
+        q = sim.initial_state()
+        text = jax.jit(lambda q: sim.eq.wave_speed(q, 0)).lower(q).compile().as_text()
+        assert ("opt-barrier(" in text) == kept, case
