@@ -696,8 +696,8 @@ def _eigen_bounds(M):
     # d = 3: symmetric part, trigonometric closed form (Smith 1961).  The six entries are
     # materialised: otherwise XLA:CPU fuses their forward derivatives of the stress (about 330
     # operations per entry and face state) into each of the several fusions that the closed form's
-    # divisions, square roots and acos split it into.  A third fewer operations per 3D step,
-    # 0.3 -> 0.4 M cell-updates/s (docs/performance.md, "Materialising on XLA:CPU").
+    # divisions, square roots and acos split it into.  55 166 -> 31 423 fused operations per 3D
+    # step, 0.29 -> 0.39 M cell-updates/s (docs/performance.md, "Materialising on XLA:CPU").
     S = [[0.5 * (M[i][j] + M[j][i]) for j in range(3)] for i in range(3)]
     S = materialize(S)
     lo, hi = _sym3_extremes(S)
