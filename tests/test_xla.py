@@ -1,4 +1,6 @@
 """hertzflow.xla: a materialised value is the same value, and XLA:CPU keeps the barrier."""
+import os
+
 import jax
 import jax.numpy as jnp
 import jaxlib
@@ -25,7 +27,8 @@ def test_materialize_is_the_identity_for_values_and_derivatives():
     np.testing.assert_allclose(jax.grad(lambda x: f(x).sum())(x), jax.grad(lambda x: g(x).sum())(x), rtol=1e-15)
 
 
-@pytest.mark.skipif(not jaxlib.__version__.startswith("0.10."), reason="the XLA:CPU setting is for jaxlib 0.10")
+@pytest.mark.skipif(not jaxlib.__version__.startswith("0.10.") or os.environ.get("HERTZFLOW_XLA_DEFAULTS") == "0",
+                    reason="the XLA:CPU setting is for jaxlib 0.10, unless opted out")
 def test_import_keeps_the_barriers_through_xla_cpu_fusion():
     """Without ``--xla_disable_hlo_passes=cse_barrier_expander`` XLA:CPU deletes every barrier before
     fusion and ``materialize`` does nothing; ``import hertzflow`` sets it (unless the user set the flag)."""
@@ -36,7 +39,8 @@ def test_import_keeps_the_barriers_through_xla_cpu_fusion():
     assert "opt-barrier(" in text
 
 
-@pytest.mark.skipif(not jaxlib.__version__.startswith("0.10."), reason="the XLA:CPU setting is for jaxlib 0.10")
+@pytest.mark.skipif(not jaxlib.__version__.startswith("0.10.") or os.environ.get("HERTZFLOW_XLA_DEFAULTS") == "0",
+                    reason="the XLA:CPU setting is for jaxlib 0.10, unless opted out")
 def test_the_3d_wave_speed_keeps_its_materialised_matrix():
     """The 3D eigenvalue bound reads its symmetric acoustic matrix from memory (1.35x on the 3D granular
     step, docs/performance.md); the 2D bound, one fusion, has no barrier (one there cost 6 %)."""
