@@ -104,18 +104,33 @@ def _friction(cfg: C.CaseConfig) -> dict:
                 friction_floor=face.type == "noslip")
 
 
+#: strips where they were measured to pay (docs/performance.md, "Strips, per model"): the compaction
+#: equations in 2D (2D Euler at 512^2: 7.7 -> 9.6 M cell-updates/s) and in 1D in float64 (10^6 cells:
+#: 22 -> 30); in 1D float32 no gain, and the granular model (2D: -8 to -30 %) and 3D (Hertz 64^3: -17 %,
+#: granular: -13 %) run faster in one pass
+DEFAULT_STRIP_CELLS = 32768
+
+
+def strip_cells(cfg: C.CaseConfig) -> int:
+    """``numerics.strip_cells``, or where it is unset, ``DEFAULT_STRIP_CELLS`` for the cases measured to gain."""
+    n = cfg.numerics
+    if n.strip_cells is not None:
+        return int(n.strip_cells)
+    dim = len(cfg.grid.cells)
+    granular = isinstance(cfg.material, C.GranularMaterialConfig)
+    pays = not granular and (dim == 2 or (dim == 1 and n.precision == "float64"))
+    return DEFAULT_STRIP_CELLS if pays else 0
+
+
 def build_scheme(cfg: C.CaseConfig, devices: int = 1) -> Scheme:
     """The numerics of ``cfg``; ``devices``: how many the grid is split over (strips only on one
     CPU device: on a GPU they would serialise the work that its threads share)."""
     n = cfg.numerics
     strips = devices == 1 and jax.default_backend() == "cpu" and not any(cfg.physics.gravity[:1]) and not n.positivity
-    # 1D in float32 keeps one pass: its strips bought nothing here (10^6 cells: 25-47 against 36-46 M/s
-    # one pass), where float64 gains a third (docs/performance.md, "Strips in 1D")
-    strips = strips and not (len(cfg.grid.cells) == 1 and n.precision == "float32")
     return Scheme(
         reconstruction=n.reconstruction, limiter=n.limiter, flux=n.flux, cfl=float(cfg.time.cfl), positivity=n.positivity,
         well_balanced=well_balanced_axes(cfg), lateral_balance=lateral_balance(cfg), vacuum_fraction=float(n.vacuum_fraction),
-        strip_cells=int(n.strip_cells) if strips else 0,
+        strip_cells=strip_cells(cfg) if strips else 0,
         damping_time=float(cfg.preparation.damping_time), damping_until=float(cfg.preparation.until),
         gravity_ramp=float(cfg.preparation.gravity_ramp), curl_cleaning=float(n.curl_cleaning), **_friction(cfg),
     )

@@ -183,12 +183,13 @@ class NumericsConfig(_Strict):
         description="vacuum treatment: after every step, cells below this volume fraction are reset to rest at it "
         "(isotropic distortion); the mass this adds is reported (0: off)",
     )
-    strip_cells: Annotated[int, Field(ge=0, le=100_000_000)] = Field(
-        32768,
+    strip_cells: Annotated[int, Field(ge=0, le=100_000_000)] | None = Field(
+        None,
         description="on one CPU device: compute each step in strips of about this many cells (at least "
-        "16 rows) along x, so that its intermediates stay in cache (same results; 2D Euler at 512^2: 1.5x "
-        "faster, 1D at 10^6 cells in float64: 1.35x); not with gravity along x, numerics.positivity or "
-        "(no gain measured) 1D in float32; 0: one pass",
+        "16 rows) along x, so that its intermediates stay in cache (same results); unset: 32768 where that "
+        "was measured to pay (the compaction equations in 2D, 2D Euler at 512^2 1.25-1.5x faster, and in 1D "
+        "in float64, 1.35x at 10^6 cells), else one pass (the granular model and 3D ran 8-30 % slower in "
+        "strips); never with gravity along x or numerics.positivity; 0: one pass",
     )
 
 
