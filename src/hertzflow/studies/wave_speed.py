@@ -166,7 +166,7 @@ def load(case_path, overrides=None) -> tuple[WaveSpeedStudy, dict]:
         cfg = WaveSpeedStudy.model_validate(data)
     except pydantic.ValidationError as err:
         raise CaseError(_one_line(err, data)) from None
-    return cfg, cfg.model_dump(mode="json")
+    return cfg, cfg.model_dump(exclude_none=True, mode="json")
 
 
 # --------------------------------------------------------------------------- physics helpers
@@ -196,7 +196,7 @@ def _base_case(cfg: WaveSpeedStudy, name: str) -> dict:
     return {
         "name": name,
         "material": _mat_dict(cfg.material),
-        "numerics": cfg.numerics.model_dump(mode="json"),
+        "numerics": cfg.numerics.model_dump(exclude_none=True, mode="json"),
         "output": {"figures": False, "exact": False},
     }
 
@@ -399,7 +399,7 @@ def compute(cfg: WaveSpeedStudy, progress: bool = False, resolved: dict | None =
         "title": f"hertzflow study wave_speed: {cfg.name}",
         "study": "wave_speed",
         "case_name": cfg.name,
-        "case": tomli_w.dumps(resolved if resolved is not None else cfg.model_dump(mode="json")),
+        "case": tomli_w.dumps(resolved if resolved is not None else cfg.model_dump(exclude_none=True, mode="json")),
         "hertzflow_version": __version__,
         "reference_force": float(F0s),
         "reference_force_units": "N",
