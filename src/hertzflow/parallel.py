@@ -72,7 +72,7 @@ def check_memory(grid, nvar, itemsize, devices):
     limit = device_memory()
     if not limit:
         return
-    cells = int(np.prod(grid.cells))
+    cells = grid.size
     need = LOOP_STATE_COPIES * nvar * itemsize * cells / devices
     if need > limit:
         largest = int(limit * devices / (LOOP_STATE_COPIES * nvar * itemsize))
