@@ -768,9 +768,15 @@ def read_case(source, overrides=None) -> dict:
     return apply_overrides(data, overrides)
 
 
+def resolved(model) -> dict:
+    """A config (or a section of one) as a dict that TOML can hold: unset keys are left out (TOML has
+    no null), and reading it back gives the same config."""
+    return model.model_dump(exclude_none=True, mode="json")
+
+
 def load_case(source, overrides=None) -> tuple[CaseConfig, dict]:
     """Load a case from a path, a dict or a config; returns (config, resolved dict)."""
     if isinstance(source, CaseConfig):
         source = source.model_dump(exclude_none=True)
     cfg = validate(read_case(source, overrides))
-    return cfg, cfg.model_dump(exclude_none=True, mode="json")
+    return cfg, resolved(cfg)

@@ -50,6 +50,7 @@ from ..io.config import (
     _one_line,
     _Strict,
     read_case,
+    resolved as resolved_dict,  # the local name `resolved` is the caller's dict
     validate,
 )
 from . import register_study, write_study_outputs
@@ -104,8 +105,7 @@ def load(case_path, overrides=None) -> tuple[CaseConfig, ChainConfig, dict]:
             f"{cfg.initial.left.volume_fraction}, right = {cfg.initial.right.volume_fraction} give a right "
             f"{sol.right_wave} (use a denser left state)"
         )
-    resolved = cfg.model_dump(exclude_none=True, mode="json")
-    resolved = {"study": "chain_riemann", **resolved, "chain": chain.model_dump(mode="json")}
+    resolved = {"study": "chain_riemann", **resolved_dict(cfg), "chain": resolved_dict(chain)}
     return cfg, chain, resolved
 
 
@@ -229,7 +229,7 @@ def compute(cfg: CaseConfig, chain_cfg: ChainConfig, progress: bool = False, res
     from .. import __version__, simulation
     from ..chain.hertz_chain import coarse_grain
 
-    continuum_case = {k: v for k, v in (resolved or cfg.model_dump(exclude_none=True, mode="json")).items() if k not in ("study", "chain")}
+    continuum_case = {k: v for k, v in (resolved or resolved_dict(cfg)).items() if k not in ("study", "chain")}
     ds_c = simulation.run(continuum_case, progress=progress, figures=False)
     times = ds_c.time.values
     if progress:
@@ -300,7 +300,7 @@ def compute(cfg: CaseConfig, chain_cfg: ChainConfig, progress: bool = False, res
         "title": f"hertzflow study chain_riemann: {cfg.name}",
         "study": "chain_riemann",
         "case_name": cfg.name,
-        "case": tomli_w.dumps(resolved if resolved is not None else cfg.model_dump(exclude_none=True, mode="json")),
+        "case": tomli_w.dumps(resolved if resolved is not None else resolved_dict(cfg)),
         "hertzflow_version": __version__,
         "position": float(x0),
         "density_star": float(sol.density_star),

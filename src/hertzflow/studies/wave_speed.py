@@ -67,6 +67,7 @@ from ..io.config import (
     _one_line,
     _Strict,
     read_case,
+    resolved as resolved_dict,  # the local name `resolved` is the caller's dict
 )
 from . import register_study, write_study_outputs
 from ..io.figures import save_figure
@@ -166,7 +167,7 @@ def load(case_path, overrides=None) -> tuple[WaveSpeedStudy, dict]:
         cfg = WaveSpeedStudy.model_validate(data)
     except pydantic.ValidationError as err:
         raise CaseError(_one_line(err, data)) from None
-    return cfg, cfg.model_dump(exclude_none=True, mode="json")
+    return cfg, resolved_dict(cfg)
 
 
 # --------------------------------------------------------------------------- physics helpers
@@ -189,14 +190,14 @@ def coste_speed(K: float, m: float, D: float, F0: float) -> float:
 
 
 def _mat_dict(mat: HertzMaterialConfig) -> dict:
-    return mat.model_dump(mode="json")
+    return resolved_dict(mat)
 
 
 def _base_case(cfg: WaveSpeedStudy, name: str) -> dict:
     return {
         "name": name,
         "material": _mat_dict(cfg.material),
-        "numerics": cfg.numerics.model_dump(exclude_none=True, mode="json"),
+        "numerics": resolved_dict(cfg.numerics),
         "output": {"figures": False, "exact": False},
     }
 
@@ -399,7 +400,7 @@ def compute(cfg: WaveSpeedStudy, progress: bool = False, resolved: dict | None =
         "title": f"hertzflow study wave_speed: {cfg.name}",
         "study": "wave_speed",
         "case_name": cfg.name,
-        "case": tomli_w.dumps(resolved if resolved is not None else cfg.model_dump(exclude_none=True, mode="json")),
+        "case": tomli_w.dumps(resolved if resolved is not None else resolved_dict(cfg)),
         "hertzflow_version": __version__,
         "reference_force": float(F0s),
         "reference_force_units": "N",
