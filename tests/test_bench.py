@@ -2,6 +2,9 @@
 speed lives in benchmarks/, never in unit tests)."""
 import json
 
+import numpy as np
+import pytest
+
 from hertzflow import cli
 
 
@@ -41,3 +44,58 @@ def test_bench_skips_a_grid_that_cannot_fit_in_memory(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "failed: grid.cells = [1000000, 1000000]" in printed and "GiB" in printed
     assert not out.exists() or not out.read_text().strip()
+
+
+def _advance(sim, q, steps):
+    import jax.numpy as jnp
+
+    from hertzflow.numerics.loop import advance
+
+    dx = tuple(jnp.asarray(v, sim.dtype) for v in sim.grid.dx)
+    out = advance(sim.scheme, sim.eq, sim.faces, jnp.asarray(q), 0.0, 1e3, steps, dx, 0.0)
+    assert int(out["steps"]) == steps
+    return np.asarray(out["q"]), float(out["t"])
+
+
+def test_numba_peers_run_hertzflows_scheme():
+    """The speed ratio compares the same arithmetic: each hand-written peer gives hertzflow's state
+    to round-off after 10 steps (2D: a state that varies along both axes, so both axes' slopes,
+    predictor terms and fluxes, and the CFL maxima of both, are exercised)."""
+    pytest.importorskip("numba")
+    from hertzflow.bench import CASES, _examples, numba_peer
+    from hertzflow.simulation import Simulation
+
+    base, over = CASES["euler-2d"]
+    sim = Simulation.from_case(_examples() / f"{base}.toml", over(24))
+    x = (np.arange(24) + 0.5) / 24
+    X, Y = np.meshgrid(x, x, indexing="ij")
+    rho = np.where(X + 0.7 * Y < 0.8, 1.0, 0.125) * (1 + 0.05 * np.sin(7 * X) * np.cos(5 * Y))
+    u, v = 0.3 * np.sin(3 * Y), -0.2 * np.cos(4 * X)
+    p = np.where(X ** 2 + Y ** 2 < 0.3, 1.0, 0.1)
+    q0 = np.stack([rho, rho * u, rho * v, p / 0.4 + 0.5 * rho * (u * u + v * v)])
+    qh, th = _advance(sim, q0, 10)
+    qp, tp = numba_peer.run_euler_2d(q0, 1.4, sim.grid.dx[0], sim.grid.dx[1], float(sim.scheme.cfl), 10)
+    assert np.max(np.abs(qh - q0)) > 0.3  # the waves have moved
+    assert tp == pytest.approx(th, rel=1e-13)
+    np.testing.assert_allclose(qp, qh, rtol=0, atol=1e-13 * np.abs(qh).max())
+
+    base, over = CASES["hertz-1d"]
+    sim = Simulation.from_case(_examples() / f"{base}.toml", over(200))
+    m = sim.eq.material
+    q0 = np.asarray(sim.initial_state())
+    qh, _ = _advance(sim, q0, 10)
+    rp, mp = numba_peer.run(q0[0], q0[1], float(m.k), float(m.critical_density), sim.grid.dx[0],
+                            float(sim.scheme.cfl), 10)
+    assert np.max(np.abs(qh[1] - q0[1])) > 0.1 * np.abs(qh[1]).max()
+    for k, x in enumerate((rp, mp)):
+        np.testing.assert_allclose(x, qh[k], rtol=0, atol=1e-12 * np.abs(qh[k]).max())
+
+
+def test_peer_refuses_a_state_that_is_not_admissible():
+    pytest.importorskip("numba")
+    from hertzflow.bench import numba_peer
+
+    q = np.ones((4, 8, 8))
+    q[0, 3, 3] = -1.0
+    with pytest.raises(RuntimeError, match="initial state is not admissible"):
+        numba_peer.run_euler_2d(q, 1.4, 0.1, 0.1, 0.8, 3)

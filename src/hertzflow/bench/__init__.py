@@ -3,9 +3,9 @@
 Cell-updates per second of the jitted time loop (its CFL reduction and
 admissibility check included, as in a real run), after a warm-up call that
 compiles it; the compile time is reported separately.  For the 1D barotropic
-Hertz scheme the hand-written Numba peer (``numba_peer.py``, optional
-dependency ``numba``) runs on the same grid and steps in the same run, and
-the ratio is printed.  Results: a table on stdout and JSON lines appended to
+Hertz scheme and for 2D Euler the hand-written Numba peers (``numba_peer.py``,
+optional dependency ``numba``) run on the same grid and steps in the same run,
+and the ratio is printed; PyClaw (``pyclaw_peer.py``) runs on 2D Euler too.  Results: a table on stdout and JSON lines appended to
 ``--out`` (default ``benchmarks/results/results.jsonl``), with the machine and
 the JAX devices.
 """
@@ -95,19 +95,30 @@ def bench_hertzflow(case, n, steps, precision="float64", devices=1, repeats=3):
     return sim.grid.size * steps / best, compile_s, sim
 
 
+#: the cases with a hand-written Numba peer (``numba_peer.py``)
+NUMBA_PEERS = ("hertz-1d", "euler-2d")
+
+
 def bench_numba(sim, steps, repeats=3):
+    """``(cell-updates per second, compile seconds)`` of the Numba peer of ``sim`` (1D Hertz or
+    2D Euler) on the same grid, initial state and steps, float64, all threads."""
     from . import numba_peer
 
     m = sim.eq.material
-    q = np.asarray(sim.initial_state())
-    args = (q[0], q[1], float(m.k), float(m.critical_density), sim.grid.dx[0], sim.scheme.cfl)
+    q = np.asarray(sim.initial_state(), dtype=np.float64)
+    if sim.eq.dim == 1:
+        args = (q[0], q[1], float(m.k), float(m.critical_density), sim.grid.dx[0], float(sim.scheme.cfl))
+        peer = numba_peer.run
+    else:
+        args = (q, float(m.gamma), sim.grid.dx[0], sim.grid.dx[1], float(sim.scheme.cfl))
+        peer = numba_peer.run_euler_2d
     t0 = time.perf_counter()
-    numba_peer.run(*args, 2)
+    peer(*args, 2)
     compile_s = time.perf_counter() - t0
     best = np.inf
     for _ in range(repeats):
         t0 = time.perf_counter()
-        numba_peer.run(*args, steps)
+        peer(*args, steps)
         best = min(best, time.perf_counter() - t0)
     return sim.grid.size * steps / best, compile_s
 
@@ -147,7 +158,7 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=30)
     ap.add_argument("--precision", nargs="+", default=["float64", "float32"], choices=["float64", "float32"])
     ap.add_argument("--devices", type=int, default=1, help="devices to split the grid over")
-    ap.add_argument("--no-peer", action="store_true", help="skip the Numba peer")
+    ap.add_argument("--no-peer", action="store_true", help="skip the Numba and PyClaw peers")
     ap.add_argument("--out", default="benchmarks/results/results.jsonl")
     args = ap.parse_args(argv)
 
@@ -179,7 +190,7 @@ def main(argv=None):
                       f"{cups / 1e6:8.1f} {comp:9.2f}")
                 if case == "euler-2d" and prec == "float64" and not args.no_peer:
                     rows += bench_pyclaw(sim, args.steps, cups)
-                if case == "hertz-1d" and prec == "float64" and not args.no_peer:
+                if case in NUMBA_PEERS and prec == "float64" and not args.no_peer:
                     try:
                         cups_nb, comp_nb = bench_numba(sim, args.steps)
                     except ImportError:
