@@ -34,14 +34,16 @@ COARSE.update({
 })
 
 # Fingerprints that amplify round-off: a 1e-13 relative change of gravity moves their numbers by up to
-# (measured, 2026-12-17) 2.4e-5 (ballast_track_2d), 3.1e-4 (column_collapse_2d) and 2.1e-3
+# (measured, 2026-12-17) 2.4e-5 (ballast_track_2d; 1.2e-5 with the shear term and acoustic flux of 2026-12-18), 3.1e-4 (column_collapse_2d) and 2.1e-3
 # (column_collapse_3d), and (2026-12-18) 3.3e-7 (column_collapse_ballast_2d) and 7.8e-7
 # (ballast_track_3d) of the scale of the field (the largest |mean|, |min|, |max| of it).  The 3D track
 # responds more to round-off in the shear invariant: its surface cells sit at the contact threshold, and
 # the 1.5-ulp cube root that replaced a 59-ulp power (2026-12-18) moved its fingerprint by 1.4e-3 of the
 # scale (column_collapse_3d: 9.6e-4), and holding the 3D eigenvalue bound's symmetric matrix in memory
 # and its cube roots (`hertzflow.xla.materialize`, which moves where XLA contracts multiply-adds) moved
-# column_collapse_3d's extremes by up to 2.1e-3 and its means by 3e-6 (ballast_track_3d: 1.4e-7).  Other CPUs
+# column_collapse_3d's extremes by up to 2.1e-3 and its means by 3e-6 (ballast_track_3d: 1.4e-7).  Holding the
+# acoustic flux's face stresses and speeds in memory (2026-12-18) moved column_collapse_2d by 3.1e-4 and
+# column_collapse_3d by 9.8e-4 of the scale, their responses to the 1e-13 change of gravity.  Other CPUs
 # round differently (FMA, vector widths: the ballast fingerprint of one VM failed on another at 1e-6), at
 # about 1e-16, so these compare each number within a tenth of that response times the field's scale.
 ROUND_OFF = {"ballast_track_2d": 2.4e-6, "column_collapse_2d": 3.1e-5, "column_collapse_3d": 2.1e-4,

@@ -364,7 +364,9 @@ class Hyperelastic:
             sig, _ = self.stress_from(rho, A)
             return rho, u, A, [sig[i][axis] for i in range(d)], self.wave_speed(q, axis)
 
-        (rL, uL, AL, tL, cL), (rR, uR, AR, tR, cR) = paired(parts, ql, qr)
+        # held in memory: each of the flux's components reads them, and XLA would recompute the stress
+        # and the wave speed in every one of their fusions (measured: 8 times Rusanov's cost)
+        (rL, uL, AL, tL, cL), (rR, uR, AR, tR, cR) = materialize(paired(parts, ql, qr))
         jump = jnp.abs(uR[axis] - uL[axis])
         c = jnp.maximum(cL, cR) + jump
         ZL, ZR = rL * c, rR * c
