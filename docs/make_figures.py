@@ -57,6 +57,7 @@ def main():
     lateral_balance(FIG / "lateral_balance.png")
     collapse_first_order(FIG / "collapse_first_order.png")
     heaps_first_order(FIG / "heaps_first_order.png")
+    ballast_tracks(FIG / "ballast_vertical_stress.png")
     deposits()
 
 
@@ -744,6 +745,92 @@ def heaps_first_order(path, runs=None):
         ax[0].axhline(a, color="k", ls=":", lw=0.8)
     _flank_figure(fig, ax, path, "flank angle [deg] (dotted: direct-shear angles)",
                   "grains' rms speed [mm/s] (alpha > alpha_c0/2)", "heaps on first-order balanced faces, gravity ramp", 6)
+
+
+#: the ballast bed before 2026-12-18: no classical shear term (shear modulus 13 p), Rusanov, loose grains
+#: keeping their distortion
+BALLAST_BEFORE = ["material.shear_modulus=0", 'numerics.flux="rusanov"', 'numerics.surface_distortion="donor"',
+                  "relaxation.loose_grains=false"]
+#: the small 3D piece of docs/ballast.md: 2 m x 0.4 m x 0.6 m, two sleepers 0.4 m long, 5 cm cells, 15 ms
+BALLAST_3D_SMALL = {"grid.upper": [2.0, 0.4, 0.6], "grid.cells": [40, 8, 12], "time.end": 0.015, "time.outputs": 3,
+                    "boundary.y_upper.number": 2, "boundary.y_upper.extent": [0.1, 0.5], "boundary.y_upper.start": 0.0,
+                    "output.probes": [{"name": "s1_d11", "position": [0.6, 0.2875, 0.3]},
+                                      {"name": "s1_d34", "position": [0.6, 0.0625, 0.3]}]}
+
+
+def ballast_tracks(path):
+    """docs/ballast.md: the 2D track at its case-file resolution (its figures copied), the same bed as
+    before 2026-12-18 (``BALLAST_BEFORE``), the first-pulse vertical stress against depth of both with
+    the linear elastic references (figure ``path``), and the small 3D piece (its maximum-pressure map
+    copied as ``ballast_track_3d_small_max_pressure.png``).  About 6 minutes on 2 cores."""
+    with tempfile.TemporaryDirectory() as tmp:
+        now = run(ROOT / "examples" / "ballast_track_2d.toml", output=tmp)
+        for png in ("ballast_track_2d_track_probes.png", "ballast_track_2d_max_pressure.png"):
+            shutil.copy(Path(tmp) / png, FIG / png)
+    with tempfile.TemporaryDirectory() as tmp:
+        before = run(ROOT / "examples" / "ballast_track_2d.toml", BALLAST_BEFORE, output=tmp)
+    with tempfile.TemporaryDirectory() as tmp:
+        run(ROOT / "examples" / "ballast_track_3d.toml", BALLAST_3D_SMALL, output=tmp)
+        shutil.copy(Path(tmp) / "ballast_track_3d_max_pressure.png", FIG / "ballast_track_3d_small_max_pressure.png")
+    vertical_stress_figure(now, before, path)
+    for ds, label in ((now, "now"), (before, "before")):
+        print(label, "first-pulse vertical stress [kPa]", np.round(np.asarray(ds.attrs["first_peak_vertical_stress"]) / 1e3, 1),
+              "pressure", np.round(np.asarray(ds.attrs["first_peak_pressure"]) / 1e3, 1),
+              "record peaks", np.round(np.asarray(ds.attrs["peak_pressure"]) / 1e3, 1),
+              "peak velocity", np.round(np.asarray(ds.attrs["peak_velocity"]), 3),
+              "arrival delay [ms]", np.round(np.asarray(ds.attrs["arrival_delay"]) * 1e3, 2),
+              "vertical wave speed", round(float(ds.attrs["vertical_wave_speed"]), 1),
+              "load speed", round(float(ds.attrs["apparent_load_speed"]), 2),
+              "min volume fraction", float(ds.volume_fraction.min()), "max pressure [kPa]",
+              float(ds.pressure.max()) / 1e3)
+    return now, before
+
+
+def vertical_stress_figure(now, before, path, thickness=0.4):
+    """First-pulse vertical and mean stress against depth of two track results (``ballast_tracks``) with
+    the linear elastic layer on a rigid base and the half-space."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hertzflow.analysis import track
+
+    info = track.sleepers_of(now)
+    load, width = info["amplitude"], info["width"]
+    z = np.linspace(0.01, thickness, 60)
+    fig, ax = plt.subplots(1, 2, figsize=(10, 5.6), sharey=True)
+    for nu, ls in ((0.2, ":"), (0.3, "-"), (0.45, "--")):
+        v, h = track.layer_strip_stress(z, width, thickness, nu, load)
+        ax[0].plot(v / 1e3, z, "k", ls=ls, lw=0.9, label=f"elastic layer on a rigid base, Poisson {nu}")
+        ax[1].plot(0.5 * (v + h) / 1e3, z, "k", ls=ls, lw=0.9)
+    bv, bh = track.strip_load_stress(z, width, load)
+    ax[0].plot(bv / 1e3, z, color="0.6", lw=2, alpha=0.6, label="elastic half-space (Boussinesq)")
+    ax[1].plot(0.5 * (bv + bh) / 1e3, z, color="0.6", lw=2, alpha=0.6)
+    for ds, label, mark in ((now, "hertzflow, shear modulus 60 MPa, acoustic flux", "o"),
+                            (before, "hertzflow before (shear modulus 13 p, Rusanov)", "s")):
+        d = np.asarray(ds.attrs["probe_depth"])
+        n = np.asarray(ds.attrs["probe_sleeper"])
+        for k, c in zip(np.unique(n), ("C0", "C1")):
+            sel = n == k
+            ax[0].plot(np.asarray(ds.attrs["first_peak_vertical_stress"])[sel] / 1e3, d[sel], mark + "-", color=c,
+                       mfc="none" if mark == "s" else c, label=f"{label}, sleeper {k + 1}")
+            ax[1].plot(np.asarray(ds.attrs["first_peak_pressure"])[sel] / 1e3, d[sel], mark + "-", color=c,
+                       mfc="none" if mark == "s" else c)
+    ax[0].set_xlabel("vertical stress -sigma_yy, first pulse peak [kPa]")
+    ax[1].set_xlabel("mean stress (pressure) -tr(sigma)/2, first pulse peak [kPa]")
+    ax[0].set_ylabel("depth below the sleeper [m]")
+    ax[0].invert_yaxis()
+    for a in ax:
+        a.axvline(load / 1e3, color="0.8", lw=0.8)
+        a.set_xlim(0, 1.05 * load / 1e3)
+        a.grid(alpha=0.3)
+    fig.legend(*ax[0].get_legend_handles_labels(), fontsize=7, loc="lower center", ncol=3)
+    fig.suptitle("ballast_track_2d (2.5 cm cells): 100 kPa on a 0.25 m sleeper over 0.4 m of ballast on a rigid "
+                 "subgrade", fontsize=9)
+    fig.tight_layout(rect=(0, 0.13, 1, 1))
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
 
 
 def deposits():

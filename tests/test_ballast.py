@@ -86,8 +86,34 @@ def test_peak_pressure_is_of_the_load(track_run):
     assert np.all(np.asarray(ds.attrs["peak_velocity"]) > 0)
 
 
-@pytest.mark.xfail(strict=True, reason="measured: 45.3, 41.3, 41.6 kPa under sleeper 2 (an elastic strip load on a "
-                   "half-space gives 86, 62, 43 % of the load): the stress hardly spreads (docs/ballast.md)")
+#: the bed: 0.4 m deep on a rigid subgrade; the sleepers 0.25 m wide, 100 kPa
+DEPTH, WIDTH, LOAD = 0.4, 0.25, 1e5
+
+
+def test_vertical_stress_spreads_with_depth(track_run):
+    """What a pressure cell laid flat in the ballast measures, the vertical stress ``-sigma_yy``: under
+    the first load of sleepers 2 and 6 it falls with depth, and at the top sensor (0.11 m) it is
+    within 10 % of a linear elastic layer on a rigid base (``track.layer_strip_stress``: 0.866-0.871 of
+    the load for Poisson ratios 0.2-0.45).  Measured on this grid: 86.6, 77.8, 69.3 and 87.0, 79.4,
+    73.3 kPa; the elastic layer gives 87, 66, 52: deeper down the model's load spreads less
+    (docs/ballast.md).  Without the classical shear term (the bed's shear modulus then 13 p) the
+    first sensor saw 44 kPa."""
+    ds, _ = track_run
+    sv = np.asarray(ds.attrs["first_peak_vertical_stress"])
+    depth = np.asarray(ds.attrs["probe_depth"])
+    elastic = [track.layer_strip_stress(depth[0], WIDTH, DEPTH, nu, LOAD)[0][0] for nu in (0.2, 0.45)]
+    for k, js in _groups(ds).items():
+        assert np.all(np.diff(sv[js]) < 0), (k, sv[js])
+        assert min(elastic) * 0.9 < sv[js[0]] < max(elastic) * 1.1, (k, sv[js], elastic)
+        assert np.all(sv[js] < LOAD), (k, sv[js])
+    rest = np.asarray(ds.attrs["rest_vertical_stress"])
+    np.testing.assert_allclose(rest, np.asarray(ds.attrs["rest_pressure"]), rtol=1e-6)  # isotropic at rest
+
+
+@pytest.mark.xfail(strict=True, reason="measured: the mean stress peaks at 52.3, 47.5, 49.2 kPa under sleeper 2 "
+                   "(the linear elastic layer on a rigid base, Poisson 0.3: 47.6, 33.6, 30.8): it rises again "
+                   "at the deepest sensor, where the horizontal stress grows next to the rigid subgrade "
+                   "(docs/ballast.md)")
 def test_peak_pressure_decreases_with_depth(track_run):
     ds, _ = track_run
     peak = np.asarray(ds.attrs["peak_pressure"])
@@ -224,6 +250,34 @@ def test_for_case_writes_the_map_attrs_and_figures(tmp_path):
     plain = ds.copy()
     plain.attrs["case"] = tomli_w.dumps({"name": "x", "boundary": {"y_upper": {"type": "wall"}}})
     assert track.for_case(plain) == {} and track.track_figures(plain, tmp_path) == []
+
+
+def test_strip_load_stresses_of_linear_elasticity():
+    """The references of the vertical stress test: Boussinesq's strip load on a half-space (closed form)
+    and the elastic layer on a rigid base (Fourier integral), which must give it for a thick layer."""
+    z = np.array([1e-4, 0.05, 0.1125, 0.2125, 0.3375, 1.0])
+    sv, sh = track.strip_load_stress(z, WIDTH, LOAD)
+    np.testing.assert_allclose(sv[0], LOAD, rtol=1e-3)  # the load itself at the surface
+    np.testing.assert_allclose(sh[0], LOAD, rtol=2e-3)  # and the same horizontal stress (a -> pi)
+    np.testing.assert_allclose(sv[2:5] / LOAD, [0.850, 0.617, 0.433], atol=1e-3)
+    assert sv[-1] == pytest.approx(2 * LOAD * WIDTH / (np.pi * z[-1]), rel=0.02)  # far below: Flamant's line load
+    for nu in (0.2, 0.3, 0.45):
+        lv, lh = track.layer_strip_stress(z[1:5], WIDTH, 200.0, nu, LOAD)
+        np.testing.assert_allclose(lv, sv[1:5], rtol=1e-6)
+        np.testing.assert_allclose(lh, sh[1:5], atol=1e-3 * LOAD)  # the far base's offset, 0.1 b/h
+    lv, lh = track.layer_strip_stress([1e-3, 0.1125, 0.2125, 0.3375], WIDTH, DEPTH, 0.3, LOAD)
+    assert lv[0] == pytest.approx(LOAD, rel=1e-4)
+    # a rigid base holds the load up: more vertical stress than in a half-space, most near the base
+    ratio = lv[1:] / sv[2:5]
+    assert np.all(ratio > 1.0) and np.all(np.diff(ratio) > 0)
+    np.testing.assert_allclose(lv[1:] / LOAD, [0.867, 0.665, 0.521], atol=2e-3)
+    # and horizontal stress grows again next to the base, which holds the grains from spreading
+    assert lh[3] > lh[2]
+    for nu in (0.2, 0.3, 0.45):  # at the base no horizontal strain: sigma_h = nu / (1 - nu) sigma_v
+        bv, bh = track.layer_strip_stress([DEPTH], WIDTH, DEPTH, nu, LOAD)
+        assert bh[0] == pytest.approx(nu / (1 - nu) * bv[0], rel=1e-9)
+    with pytest.raises(ValueError, match="must be in"):
+        track.layer_strip_stress([0.5], WIDTH, DEPTH, 0.3)
 
 
 # -- the pressure (sleepers) face of the granular model ------------------------------------------------

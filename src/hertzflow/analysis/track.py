@@ -26,7 +26,13 @@ From a result ``Dataset`` of a case whose boundary has a ``sleepers`` face:
   state (``peak_pressure_increase``) and the largest speed ``|u|``
   (``peak_velocity``) over the whole record; ``first_peak_pressure``: the
   largest pressure in the window of ``arrival_time`` (the first load of the
-  sleeper above).
+  sleeper above).  The same for the *vertical stress* ``-sigma_vv`` (compression
+  positive, ``v`` the axis normal to the loaded surface; what a pressure cell
+  laid flat in the ballast measures): ``peak_vertical_stress``,
+  ``first_peak_vertical_stress``, ``rest_vertical_stress``.  ``pressure`` is the
+  mean stress ``-tr(sigma)/d``; under a strip load the two differ (at 0.11 m
+  below a 0.25 m strip on an elastic half-space, 85 % and 53 % of the load:
+  ``strip_load_stress``).
 * **wave speed**: for sensors under the same sleeper at different depths, the
   slope of depth against ``arrival_delay`` (least squares), averaged over the
   sleepers (``vertical_wave_speed``); for sensors at the same depth under
@@ -158,15 +164,15 @@ def probe_speed(ds) -> np.ndarray:
     return np.sqrt(sum(c * c for c in comps))
 
 
-def rest_pressure(ds) -> np.ndarray:
-    """Pressure of the probe cells at ``t = 0`` (from the first snapshot; the first sample if absent)."""
-    if "pressure" in ds and "time" in ds.dims:
-        p0 = ds["pressure"].isel(time=0)
+def rest_pressure(ds, field="pressure") -> np.ndarray:
+    """``field`` of the probe cells at ``t = 0`` (from the first snapshot; the first sample if absent)."""
+    if field in ds and "time" in ds.dims:
+        p0 = ds[field].isel(time=0)
         pos = probe_positions(ds)
         dims = [d for d in ("x", "y", "z") if d in p0.dims]
         return np.array([float(p0.sel({d: pos[j, a] for a, d in enumerate(dims)}, method="nearest"))
                          for j in range(len(pos))])
-    return ds["probe_pressure"].values[0]
+    return ds[f"probe_{field}"].values[0]
 
 
 def max_pressure(ds):
@@ -174,6 +180,70 @@ def max_pressure(ds):
     m = ds["pressure"].max("time")
     m.attrs = {"units": "Pa", "long_name": "maximum pressure over the snapshots"}
     return m.rename("max_pressure")
+
+
+def strip_load_stress(depth, width, load=1.0):
+    """``(sigma_v, sigma_h)``, compression positive, under the centre line of a uniform strip load
+    ``load`` of ``width`` on a linear elastic half-space, at ``depth`` below its surface (plane
+    strain; Poulos & Davis, Elastic Solutions for Soil and Rock Mechanics, 1974, sec. 3.1):
+    ``sigma_v = (q/pi)(a + sin a)``, ``sigma_h = (q/pi)(a - sin a)``, ``a = 2 atan(width / (2 depth))``,
+    the angle the strip subtends.  Neither depends on the elastic constants."""
+    a = 2.0 * np.arctan(0.5 * np.asarray(width, float) / np.asarray(depth, float))
+    return load * (a + np.sin(a)) / np.pi, load * (a - np.sin(a)) / np.pi
+
+
+def layer_strip_stress(depth, width, thickness, poisson, load=1.0):
+    """``(sigma_v, sigma_h)``, compression positive, under the centre line of a uniform strip load on
+    a linear elastic layer of ``thickness`` bonded to a rigid base (no displacement there: a rough
+    rigid subgrade), plane strain (Burmister's layer problem; Poulos & Davis 1974, sec. 3.3).
+
+    Fourier transform along the surface: for each wavenumber ``k`` the Airy stress function
+    ``f(z) cos(kx)``, ``f = (c1 + c2 kz) exp(-kz) + (c3 + c4 k(h - z)) exp(-k(h - z))`` (the
+    biharmonic solutions, written to stay bounded), takes the load's transform ``(2q/pi) sin(kb)/k``
+    (``b`` the half width) as its surface normal stress, no shear there, and zero displacement at
+    the base: from plane-strain Hooke's law ``u`` is proportional to ``(1 - nu) f2 + nu k^2 f`` and
+    ``w`` to ``(1 - nu) f3 - (2 - nu) k^2 f1`` (``fn``: the n-th derivative in ``z``).  Then
+    ``sigma_v = int k^2 f dk`` and ``sigma_h = -int f2 dk`` at ``x = 0``.  The stresses depend on
+    ``poisson`` but not on the modulus; a thick layer gives :func:`strip_load_stress` (tested).
+    """
+    from scipy import integrate
+
+    b, h, nu = 0.5 * float(width), float(thickness), float(poisson)
+
+    def parts(k, z):  # the four solutions and their first three z-derivatives
+        s, r = k * z, k * (h - z)
+        e1, e2 = np.exp(-s), np.exp(-r)
+        g = np.array([e1, s * e1, e2, r * e2])
+        g1 = k * np.array([-e1, (1 - s) * e1, e2, -(1 - r) * e2])
+        g2 = k * k * np.array([e1, (s - 2) * e1, e2, (r - 2) * e2])
+        g3 = k ** 3 * np.array([-e1, (3 - s) * e1, e2, -(3 - r) * e2])
+        return g, g1, g2, g3
+
+    def coefficients(k):
+        g0, g01, _, _ = parts(k, 0.0)
+        gh, gh1, gh2, gh3 = parts(k, h)
+        m = np.array([k * k * g0, k * g01, (1 - nu) * gh2 + nu * k * k * gh,
+                      ((1 - nu) * gh3 - (2 - nu) * k * k * gh1) / k])
+        return np.linalg.solve(m, [2.0 * load / np.pi * np.sin(k * b) / k, 0.0, 0.0, 0.0])
+
+    def vertical(k, z):
+        return k * k * (coefficients(k) @ parts(k, z)[0])
+
+    def horizontal(k, z):
+        return -(coefficients(k) @ parts(k, z)[2])
+
+    out = []
+    for z in np.atleast_1d(np.asarray(depth, float)):
+        if not 0.0 < z <= h:
+            raise ValueError(f"depth {z}: must be in (0, thickness = {h}]")
+        # the integrands fall as exp(-kz); the base acts below k ~ 1/h, a narrow range for a thick layer
+        top, edges = 40.0 / z, [0.0]
+        edges += [e for e in (10.0 / h, 1.0 / b) if e < top] + [top]
+        edges = sorted(set(edges))
+        out.append([sum(integrate.quad(f, lo, hi, args=(z,), limit=400)[0] for lo, hi in zip(edges, edges[1:]))
+                    for f in (vertical, horizontal)])
+    out = np.array(out).T
+    return out[0], out[1]
 
 
 def _fit_speed(dist, times):
@@ -211,6 +281,11 @@ def analyse(ds, fraction=FRACTION) -> dict:
         first_peak_pressure=window_max(t, p, onset, end),
         peak_velocity=speed.max(axis=0), rest_pressure=p_rest,
     )
+    v = "xyz"[info["vertical"]]
+    if f"probe_stress_{v}{v}" in ds:
+        sv = -ds[f"probe_stress_{v}{v}"].values
+        out.update(peak_vertical_stress=sv.max(axis=0), first_peak_vertical_stress=window_max(t, sv, onset, end),
+                   rest_vertical_stress=-rest_pressure(ds, f"stress_{v}{v}"))
     # wave speed down the layer: sensors under one sleeper at several depths
     vert = [_fit_speed(depth[n == k], delay[n == k]) for k in np.unique(n[n >= 0]) if (n == k).sum() >= 2]
     vert = [v for v in vert if np.isfinite(v)]
@@ -266,8 +341,8 @@ def _plt():
 
 
 def history_figure(ds, path):
-    """Pressure and velocity at the probes against time, one row of panels per sensor depth,
-    the arrival times dashed."""
+    """Pressure (solid) and vertical stress (dotted, where recorded) and velocity at the probes against
+    time, one row of panels per sensor depth, the arrival times dashed."""
     from ..io.figures import save_figure
 
     plt = _plt()
@@ -278,6 +353,8 @@ def history_figure(ds, path):
     p = ds["probe_pressure"].values / 1e3
     vname = f"probe_velocity_{'xyz'[info['vertical']]}"
     v = ds[vname].values if vname in ds else probe_speed(ds)
+    sname = "probe_stress_" + 2 * "xyz"[info["vertical"]]
+    sv = -ds[sname].values / 1e3 if sname in ds else None
     arrival = np.asarray(ds.attrs.get("arrival_time", np.full(p.shape[1], np.nan)), float)
     names = [str(s) for s in ds["probe"].values]
     along = probe_positions(ds)[:, info["track"]]
@@ -287,13 +364,16 @@ def history_figure(ds, path):
             col = f"C{c}"
             label = f"{names[j]} ({'xyz'[info['track']]} = {along[j]:.3g} m)"
             axes[r, 0].plot(t, p[:, j], color=col, lw=0.9, label=label)
+            if sv is not None:
+                axes[r, 0].plot(t, sv[:, j], color=col, lw=0.9, ls=":")
             axes[r, 1].plot(t, v[:, j], color=col, lw=0.9)
             if np.isfinite(arrival[j]):
                 for ax in axes[r]:
                     ax.axvline(arrival[j] * 1e3, color=col, ls="--", lw=0.7)
-        _clip(axes[r, 0], p[:, depth == d])
+        _clip(axes[r, 0], p[:, depth == d] if sv is None else np.concatenate([p[:, depth == d], sv[:, depth == d]]))
         _clip(axes[r, 1], v[:, depth == d], symmetric=True)
-        axes[r, 0].set_ylabel(f"p [kPa]\ndepth {d:.3g} m")
+        axes[r, 0].set_ylabel(f"p{'' if sv is None else ', -sigma_' + 2 * 'xyz'[info['vertical']] + ' (dotted)'} [kPa]"
+                              f"\ndepth {d:.3g} m", fontsize=8)
         axes[r, 1].set_ylabel(f"u_{'xyz'[info['vertical']]} [m/s]")
         axes[r, 0].legend(fontsize=7, loc="upper right")
         for ax in axes[r]:
