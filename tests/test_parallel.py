@@ -1,5 +1,6 @@
 """Many devices, one code: runs split over 4 CPU devices equal the single-device runs
-to round-off in 1D, 2D and 3D (XLA SPMD halo exchange)."""
+to round-off in 1D, 2D and 3D (XLA SPMD halo exchange), for the compaction equations and
+the granular model."""
 import json
 import os
 import subprocess
@@ -52,6 +53,52 @@ def test_four_cpu_devices_equal_one_to_round_off():
         assert out[d]["rel"] < 1e-11, (d, out[d])
         assert out[d]["steps"][0] == out[d]["steps"][1]
         assert out[d]["auto_devices"] == 4 and out[d]["auto_equal"]
+
+
+GRANULAR = r"""
+import json, sys
+import numpy as np
+import jax
+from hertzflow.simulation import run
+examples = sys.argv[1]
+# the railway tracks (granular model with the shear term, gravity, acoustic flux, loose-grain relaxation,
+# sleeper loads from t = 0, no-slip subgrade), split along the track: the first 8 and 16 steps of the load
+cases = {
+    "ballast_track_2d": {"grid.cells": [64, 8], "time.end": 0.0005, "time.outputs": 1,
+                         "boundary.y_upper.start": 0.0, "output.probes": []},
+    "ballast_track_3d": {"grid.upper": [2.0, 0.4, 0.6], "grid.cells": [40, 8, 12], "time.end": 0.0005,
+                         "time.outputs": 1, "boundary.y_upper.number": 2, "boundary.y_upper.extent": [0.1, 0.5],
+                         "boundary.y_upper.start": 0.0, "output.probes": []},
+}
+out = {"devices": len(jax.devices())}
+for name, ov in cases.items():
+    one = run(f"{examples}/{name}.toml", dict(ov, **{"parallel.devices": 1}))
+    many = run(f"{examples}/{name}.toml", dict(ov, **{"parallel.devices": 4}))
+    rel = max(float(np.max(np.abs(one[v].values - many[v].values)) / (np.max(np.abs(one[v].values)) + 1e-300))
+              for v in one.data_vars)
+    moved = float(np.max(np.abs(one.velocity_y.values[-1])))
+    out[name] = {"rel": rel, "steps": [one.attrs["steps"], many.attrs["steps"]], "used": int(many.attrs["devices_used"]),
+                 "moved": moved}
+print(json.dumps(out))
+"""
+
+
+def test_granular_tracks_on_four_devices_equal_one():
+    """The granular model split over 4 CPU devices, in 2D and 3D, equals one device to round-off
+    (measured 3.5e-16 over these 8 and 16 steps).  Over longer runs the two drift apart as far as
+    the case amplifies round-off: after 536 steps of the 2D track and 150 of the 3D one the largest
+    difference, in the shear strain, is 1.9e-5 and 4.3e-5 of its scale, where a 1e-13 relative
+    change of gravity on one device moves it by 3.0e-5 and 4.0e-5 (docs/parallel.md)."""
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=4")
+    r = subprocess.run([sys.executable, "-c", GRANULAR, str(EXAMPLES)], capture_output=True, text=True, env=env,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    assert out["devices"] == 4
+    for name in ("ballast_track_2d", "ballast_track_3d"):
+        assert out[name]["used"] == 4 and out[name]["steps"][0] == out[name]["steps"][1] >= 8, out[name]
+        assert out[name]["moved"] > 1e-4, out[name]  # the sleepers have set the bed moving
+        assert out[name]["rel"] < 1e-11, out[name]
 
 
 def test_device_requests_are_validated_before_compute():
