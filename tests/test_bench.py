@@ -28,11 +28,11 @@ def test_bench_granular_cases(tmp_path):
 
     assert "granular-3d" in CASES and DEFAULT_SIZES["granular-3d"]
     out = tmp_path / "g.jsonl"
-    code = cli.main(["bench", "--cases", "granular-2d", "--sizes", "8", "--steps", "2",
+    code = cli.main(["bench", "--cases", "granular-2d", "granular-acoustic-2d", "--sizes", "8", "--steps", "2",
                      "--precision", "float64", "--no-peer", "--out", str(out)])
     assert code == 0
     rows = [json.loads(line) for line in out.read_text().splitlines()]
-    assert [r["shape"] for r in rows] == [[8, 8]]
+    assert [(r["case"], r["shape"]) for r in rows] == [("granular-2d", [8, 8]), ("granular-acoustic-2d", [8, 8])]
 
 
 def test_bench_skips_a_grid_that_cannot_fit_in_memory(tmp_path, capsys):

@@ -36,13 +36,18 @@ CASES = {
     "granular-2d": ("shear_band_2d", lambda n: ["grid.lower=[-10.0, -10.0]", "grid.upper=[10.0, 10.0]",
                                                 f"grid.cells=[{n}, {n}]", 'boundary.y_lower="transmissive"',
                                                 'boundary.y_upper="transmissive"']),
+    # the same with the traction-velocity flux of the collapse and track examples (numerics.flux = "acoustic")
+    "granular-acoustic-2d": ("shear_band_2d", lambda n: ["grid.lower=[-10.0, -10.0]", "grid.upper=[10.0, 10.0]",
+                                                         f"grid.cells=[{n}, {n}]", 'boundary.y_lower="transmissive"',
+                                                         'boundary.y_upper="transmissive"', 'numerics.flux="acoustic"']),
     "granular-3d": ("shear_band_2d", lambda n: ["grid.lower=[-10.0, -10.0, -10.0]", "grid.upper=[10.0, 10.0, 10.0]",
                                                 f"grid.cells=[{n}, {n}, {n}]", 'boundary.y_lower="transmissive"',
                                                 'boundary.y_upper="transmissive"', "initial.left.velocity=[0.0, 96.958, 0.0]",
                                                 "initial.right.velocity=[0.0, -96.958, 0.0]"]),
 }
 DEFAULT_SIZES = {"hertz-1d": [10_000, 100_000, 1_000_000], "hertz-full-1d": [1_000_000], "euler-2d": [128, 512],
-                 "hertz-2d": [512], "hertz-3d": [64], "granular-2d": [128, 256], "granular-3d": [32]}
+                 "hertz-2d": [512], "hertz-3d": [64], "granular-2d": [128, 256], "granular-acoustic-2d": [256],
+                 "granular-3d": [32]}
 
 
 def machine():
@@ -146,7 +151,7 @@ def bench_pyclaw(sim, steps, cups_hertzflow):
         rows.append(dict(code="pyclaw-" + ("split" if split else "unsplit"), case="euler-2d", cells=sim.grid.size,
                          shape=list(sim.grid.cells), precision="float64", devices=1, cell_updates_per_second=cups,
                          compile_seconds=setup))
-        print(f"{label + ' (Fortran)':22s} {'euler-2d':14s} {sim.grid.size:11d} {'float64':>9s} {1:7d} "
+        print(f"{label + ' (Fortran)':22s} {'euler-2d':20s} {sim.grid.size:11d} {'float64':>9s} {1:7d} "
               f"{cups / 1e6:8.1f} {setup:9.2f}   hertzflow/PyClaw = {cups_hertzflow / cups:.2f}")
     return rows
 
@@ -173,7 +178,7 @@ def main(argv=None):
     info = machine()
     stamp = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
     print(f"# {stamp}  {info['cpu']} ({info['cores']} cores), JAX {info['jax']}: {info['jax_devices']}")
-    print(f"{'code':22s} {'case':14s} {'cells':>11s} {'precision':>9s} {'devices':>7s} {'Mcups':>8s} {'compile s':>9s}")
+    print(f"{'code':22s} {'case':20s} {'cells':>11s} {'precision':>9s} {'devices':>7s} {'Mcups':>8s} {'compile s':>9s}")
     rows = []
     for case in args.cases:
         for n in args.sizes or DEFAULT_SIZES[case]:
@@ -181,12 +186,12 @@ def main(argv=None):
                 try:
                     cups, comp, sim = bench_hertzflow(case, n, args.steps, prec, args.devices)
                 except (RuntimeError, CaseError) as err:  # a configuration that cannot run (or fit): say so, go on
-                    print(f"{'hertzflow (JAX)':22s} {case:14s} {n:>11} {prec:>9s} {args.devices:7d}  failed: {err}")
+                    print(f"{'hertzflow (JAX)':22s} {case:20s} {n:>11} {prec:>9s} {args.devices:7d}  failed: {err}")
                     continue
                 rows.append(dict(code="hertzflow", case=case, cells=sim.grid.size, shape=list(sim.grid.cells),
                                  precision=prec, devices=args.devices, cell_updates_per_second=cups,
                                  compile_seconds=comp))
-                print(f"{'hertzflow (JAX)':22s} {case:14s} {sim.grid.size:11d} {prec:>9s} {args.devices:7d} "
+                print(f"{'hertzflow (JAX)':22s} {case:20s} {sim.grid.size:11d} {prec:>9s} {args.devices:7d} "
                       f"{cups / 1e6:8.1f} {comp:9.2f}")
                 if case == "euler-2d" and prec == "float64" and not args.no_peer:
                     rows += bench_pyclaw(sim, args.steps, cups)
@@ -199,7 +204,7 @@ def main(argv=None):
                     rows.append(dict(code="numba-peer", case=case, cells=sim.grid.size, shape=list(sim.grid.cells),
                                      precision="float64", devices=os.cpu_count(), cell_updates_per_second=cups_nb,
                                      compile_seconds=comp_nb))
-                    print(f"{'Numba peer (by hand)':22s} {case:14s} {sim.grid.size:11d} {'float64':>9s} "
+                    print(f"{'Numba peer (by hand)':22s} {case:20s} {sim.grid.size:11d} {'float64':>9s} "
                           f"{'threads':>7s} {cups_nb / 1e6:8.1f} {comp_nb:9.2f}   peer/hertzflow = {cups_nb / cups:.2f}")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
