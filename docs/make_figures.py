@@ -755,6 +755,7 @@ BALLAST_BEFORE = ["material.shear_modulus=0", 'numerics.flux="rusanov"', 'numeri
 BALLAST_3D_SMALL = {"grid.upper": [2.0, 0.4, 0.6], "grid.cells": [40, 8, 12], "time.end": 0.015, "time.outputs": 3,
                     "boundary.y_upper.number": 2, "boundary.y_upper.extent": [0.1, 0.5], "boundary.y_upper.start": 0.0,
                     "output.probes": [{"name": "s1_d11", "position": [0.6, 0.2875, 0.3]},
+                                      {"name": "s1_d21", "position": [0.6, 0.1875, 0.3]},
                                       {"name": "s1_d34", "position": [0.6, 0.0625, 0.3]}]}
 
 
@@ -762,7 +763,9 @@ def ballast_tracks(path):
     """docs/ballast.md: the 2D track at its case-file resolution (its figures copied), the same bed as
     before 2026-12-18 (``BALLAST_BEFORE``), the first-pulse vertical stress against depth of both with
     the linear elastic references (figure ``path``), and the small 3D piece (its maximum-pressure map
-    copied as ``ballast_track_3d_small_max_pressure.png``).  About 6 minutes on 2 cores."""
+    copied as ``ballast_track_3d_small_max_pressure.png``).  About 3 minutes on 2 cores."""
+    from hertzflow.analysis import track
+
     with tempfile.TemporaryDirectory() as tmp:
         now = run(ROOT / "examples" / "ballast_track_2d.toml", output=tmp)
         for png in ("ballast_track_2d_track_probes.png", "ballast_track_2d_max_pressure.png"):
@@ -770,8 +773,12 @@ def ballast_tracks(path):
     with tempfile.TemporaryDirectory() as tmp:
         before = run(ROOT / "examples" / "ballast_track_2d.toml", BALLAST_BEFORE, output=tmp)
     with tempfile.TemporaryDirectory() as tmp:
-        run(ROOT / "examples" / "ballast_track_3d.toml", BALLAST_3D_SMALL, output=tmp)
+        small = run(ROOT / "examples" / "ballast_track_3d.toml", BALLAST_3D_SMALL, output=tmp)
         shutil.copy(Path(tmp) / "ballast_track_3d_max_pressure.png", FIG / "ballast_track_3d_small_max_pressure.png")
+    d = np.asarray(small.attrs["probe_depth"])
+    print("3D piece: depths", d, "first-pulse vertical stress [kPa]",
+          np.round(np.asarray(small.attrs["first_peak_vertical_stress"]) / 1e3, 1),
+          "rectangle on a half-space [%]", np.round(100 * track.rectangle_load_stress(d, 0.25, 0.4), 1))
     vertical_stress_figure(now, before, path)
     for ds, label in ((now, "now"), (before, "before")):
         print(label, "first-pulse vertical stress [kPa]", np.round(np.asarray(ds.attrs["first_peak_vertical_stress"]) / 1e3, 1),

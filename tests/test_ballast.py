@@ -278,6 +278,14 @@ def test_strip_load_stresses_of_linear_elasticity():
         assert bh[0] == pytest.approx(nu / (1 - nu) * bv[0], rel=1e-9)
     with pytest.raises(ValueError, match="must be in"):
         track.layer_strip_stress([0.5], WIDTH, DEPTH, 0.3)
+    # a rectangle (3D sleepers): the load at the surface, the strip when long, a point load far below, and
+    # the classical 0.336 q at one width below a square's centre
+    np.testing.assert_allclose(track.rectangle_load_stress(1e-5, WIDTH, 0.4, LOAD), LOAD, rtol=1e-6)
+    np.testing.assert_allclose(track.rectangle_load_stress(z[1:5], WIDTH, 1e4, LOAD), sv[1:5], rtol=1e-6)
+    far = 5.0
+    assert track.rectangle_load_stress(far, WIDTH, 0.4, LOAD) == pytest.approx(
+        3 * LOAD * WIDTH * 0.4 / (2 * np.pi * far ** 2), rel=2e-3)
+    assert track.rectangle_load_stress(WIDTH, WIDTH, WIDTH) == pytest.approx(0.336, abs=5e-4)
 
 
 # -- the pressure (sleepers) face of the granular model ------------------------------------------------

@@ -192,6 +192,20 @@ def strip_load_stress(depth, width, load=1.0):
     return load * (a + np.sin(a)) / np.pi, load * (a - np.sin(a)) / np.pi
 
 
+def rectangle_load_stress(depth, width, length, load=1.0):
+    """Vertical stress, compression positive, under the centre of a uniform load ``load`` on a
+    ``width`` x ``length`` rectangle on a linear elastic half-space, at ``depth`` (Holl's form of
+    Boussinesq's integral for the corner of a ``B x L`` rectangle,
+    ``sigma_v = (q/2pi) [atan(L B / (z R3)) + L B z / R3 (1/R1^2 + 1/R2^2)]`` with ``R1^2 = L^2 + z^2``,
+    ``R2^2 = B^2 + z^2``, ``R3^2 = L^2 + B^2 + z^2``; Poulos & Davis 1974, sec. 3.6), four times over
+    the quarters of the rectangle.  A long rectangle gives :func:`strip_load_stress` (tested)."""
+    z = np.asarray(depth, float)
+    b, l = 0.5 * float(width), 0.5 * float(length)
+    r1, r2, r3 = np.sqrt(l * l + z * z), np.sqrt(b * b + z * z), np.sqrt(l * l + b * b + z * z)
+    corner = (np.arctan(l * b / (z * r3)) + l * b * z / r3 * (1.0 / r1 ** 2 + 1.0 / r2 ** 2)) / (2.0 * np.pi)
+    return 4.0 * load * corner
+
+
 def layer_strip_stress(depth, width, thickness, poisson, load=1.0):
     """``(sigma_v, sigma_h)``, compression positive, under the centre line of a uniform strip load on
     a linear elastic layer of ``thickness`` bonded to a rigid base (no displacement there: a rough
