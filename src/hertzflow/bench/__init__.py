@@ -5,7 +5,8 @@ admissibility check included, as in a real run), after a warm-up call that
 compiles it; the compile time is reported separately.  For the 1D barotropic
 Hertz scheme and for 2D Euler the hand-written Numba peers (``numba_peer.py``,
 optional dependency ``numba``) run on the same grid and steps in the same run,
-and the ratio is printed; PyClaw (``pyclaw_peer.py``) runs on 2D Euler too.  Results: a table on stdout and JSON lines appended to
+and the ratio is printed; PyClaw (``pyclaw_peer.py``) runs on 2D Euler too.
+Results: a table on stdout and JSON lines appended to
 ``--out`` (default ``benchmarks/results/results.jsonl``), with the machine and
 the JAX devices.
 """
