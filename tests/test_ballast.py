@@ -347,3 +347,26 @@ def test_pressure_ghost_of_a_layer_at_rest_is_at_rest():
     w = w.at[3:].set(w[3:] * np.sqrt(rho / eq.reference_density))
     g = np.asarray(face.ghosts(eq, w, 1, 1, 0.0, 2))
     assert np.abs(g[1:3]).max() < 1e-12
+
+
+def test_3d_sleeper_load_spreads_as_a_strip_between_walls(tmp_path):
+    """The small 3D track (2 m x 0.4 m x 0.6 m, 5 cm cells, two 0.25 m x 0.4 m sleepers between walls
+    0.1 m from their ends, which mirror them: close to a strip with gaps): under the first pulse the
+    vertical stress at 0.125, 0.225 and 0.325 m falls with depth and lies within 15 % of the strip on
+    the 0.4 m layer on a rigid base (Poisson 0.2-0.45), above the lone rectangle on a half-space.
+    Measured 82.9, 68.7 and 59.1 kPa; the layer gives 83.7-84.4, 64.3-65.6, 53.1-54.4; the rectangle
+    78.2, 49.6, 31.5 (docs/ballast.md)."""
+    from hertzflow.simulation import run
+
+    probes = [{"name": f"s1_{k}", "position": [0.6, y, 0.3]} for k, y in (("a", 0.2875), ("b", 0.1875), ("c", 0.0625))]
+    ds = run(EXAMPLES / "ballast_track_3d.toml",
+             {"grid.upper": [2.0, 0.4, 0.6], "grid.cells": [40, 8, 12], "time.end": 0.008, "time.outputs": 1,
+              "boundary.y_upper.number": 2, "boundary.y_upper.extent": [0.1, 0.5], "boundary.y_upper.start": 0.0,
+              "output.probes": probes}, output=tmp_path)
+    depth = np.asarray(ds.attrs["probe_depth"])
+    np.testing.assert_allclose(depth, [0.125, 0.225, 0.325])
+    sv = np.asarray(ds.attrs["first_peak_vertical_stress"])
+    assert np.all(np.diff(sv) < 0), sv
+    layer = np.array([track.layer_strip_stress(depth, WIDTH, DEPTH, nu, LOAD)[0] for nu in (0.2, 0.45)])
+    assert np.all(sv > 0.85 * layer.min(axis=0)) and np.all(sv < 1.15 * layer.max(axis=0)), (sv, layer)
+    assert np.all(sv > track.rectangle_load_stress(depth, WIDTH, 0.4, LOAD)), sv
