@@ -370,3 +370,25 @@ def test_3d_sleeper_load_spreads_as_a_strip_between_walls(tmp_path):
     layer = np.array([track.layer_strip_stress(depth, WIDTH, DEPTH, nu, LOAD)[0] for nu in (0.2, 0.45)])
     assert np.all(sv > 0.85 * layer.min(axis=0)) and np.all(sv < 1.15 * layer.max(axis=0)), (sv, layer)
     assert np.all(sv > track.rectangle_load_stress(depth, WIDTH, 0.4, LOAD)), sv
+
+
+@pytest.mark.xfail(strict=True, reason="measured: under a 0.2 s half-sine the vertical stress stays at 98-103 % of "
+                   "the load at every depth (at 20 ms, 23 kPa: 98, 92, 90 %); the spreading under the case's 10 ms "
+                   "pulse is mostly dynamic (at its peak: 84, 68, 56 %, the elastic layer 87, 67, 52); with curl "
+                   "cleaning 0.1: 92, 87, 84 % (docs/ballast.md)")
+def test_slow_sleeper_load_spreads_as_an_elastic_layer(tmp_path):
+    """One sleeper, loaded by a slow half-sine (0.2 s, 20 times the layer's first vertical period): at the
+    load's peak the bed is in static equilibrium, and the vertical stress under the sleeper must fall
+    with depth as in the elastic layer on a rigid base, to within 15 % (52 % of the load at 0.34 m)."""
+    from hertzflow.simulation import run
+
+    dur = 0.2
+    ds = run(EXAMPLES / "ballast_track_2d.toml",
+             {"grid.cells": [132, 16], "time.end": 0.005 + dur / 2, "time.outputs": 1, "boundary.y_upper.first": 1.2,
+              "boundary.y_upper.number": 1, "boundary.y_upper.duration": dur, "boundary.y_upper.count": 1},
+             output=tmp_path)
+    under = np.asarray(ds.attrs["probe_sleeper"]) == 0
+    depth = np.asarray(ds.attrs["probe_depth"])[under]
+    sv = -ds.probe_stress_yy.values[-1][under]  # at the load's peak
+    layer = track.layer_strip_stress(depth, WIDTH, DEPTH, 0.3, LOAD)[0]
+    np.testing.assert_allclose(sv, layer, rtol=0.15)
