@@ -82,6 +82,7 @@ def _jitted(name):
 @given(st.sampled_from(sorted(FLUXES)), alphas, speeds, speeds, shears, alphas, speeds, speeds, shears)
 @example("acoustic", 0.5, 4.268511867728395e-247, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0)  # found on CI: Z_L u_L underflowed
 @example("hll", 0.5, 3.6066340401769005e-239, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0)  # found on CI: s_R F underflowed
+@example("acoustic", 0.5, 0.0, 0.0, 0.0, 0.25, 0.0, 1.0, 0.0)  # found on CI: u*_n = 0 took the right side's A
 def test_granular_flux_consistency_and_mirror_symmetry(name, a1, u1, v1, g1, a2, u2, v2, g2):
     """Every flux of the granular model, on sheared 2D states in and out of contact: ``F(q, q)`` is the
     exact flux, and reflecting ``x -> -x`` (``Hyperelastic.mirror``) swaps the sides and flips the flux."""

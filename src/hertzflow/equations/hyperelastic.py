@@ -393,12 +393,16 @@ class Hyperelastic:
         for i in range(d):
             out.append(donor(ql[1 + i], qr[1 + i]) * un - ts[i])
         zero = jnp.zeros_like(un)
+        # the distortion's donor: upwind of u*_n; where u*_n = 0 (and the tangential u* moves A along the
+        # face) the mean of the two sides, so that the flux keeps the mirror symmetry x -> -x (found by
+        # tests/test_properties.py: two loose states with u*_n = 0 took the right side's A)
+        still = un == 0.0
+        first = jnp.where(still, 0.5, jnp.where(left, 1.0, 0.0))
         if self.surface_distortion == "contact":  # the free surface's distortion is that of its grains
             cl, cr = self.in_contact(ql), self.in_contact(qr)
-            pick = jnp.where(cl & ~cr, True, jnp.where(cr & ~cl, False, left))
-            donor = lambda a, b: jnp.where(pick, a, b)  # noqa: E731
+            first = jnp.where(cl & ~cr, 1.0, jnp.where(cr & ~cl, 0.0, first))
         for i in range(d):
-            Au = sum(donor(AL[i][k], AR[i][k]) * us[k] for k in range(d))
+            Au = sum((first * AL[i][k] + (1.0 - first) * AR[i][k]) * us[k] for k in range(d))
             for j in range(d):
                 out.append(Au if j == axis else zero)
         return _pack(ql, out)
