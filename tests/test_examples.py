@@ -43,7 +43,10 @@ COARSE.update({
 # and its cube roots (`hertzflow.xla.materialize`, which moves where XLA contracts multiply-adds) moved
 # column_collapse_3d's extremes by up to 2.1e-3 and its means by 3e-6 (ballast_track_3d: 1.4e-7).  Holding the
 # acoustic flux's face stresses and speeds in memory (2026-12-18) moved column_collapse_2d by 3.1e-4 and
-# column_collapse_3d by 9.8e-4 of the scale, their responses to the 1e-13 change of gravity.  Other CPUs
+# column_collapse_3d by 9.8e-4 of the scale, their responses to the 1e-13 change of gravity.  The acoustic
+# flux's symmetric distortion donor where u*_n = 0 (at free-slip walls: 2026-12-18) is a change of the scheme,
+# not round-off: it moved the collapse fingerprints by up to 1.7e-2 (column_collapse_2d's shear stress
+# extremes), 8.6e-3 (column_collapse_ballast_2d) and 1.8e-3 (column_collapse_3d) of the scale.  Other CPUs
 # round differently (FMA, vector widths: the ballast fingerprint of one VM failed on another at 1e-6), at
 # about 1e-16, so these compare each number within a tenth of that response times the field's scale.
 ROUND_OFF = {"ballast_track_2d": 2.4e-6, "column_collapse_2d": 3.1e-5, "column_collapse_3d": 2.1e-4,
