@@ -402,7 +402,11 @@ class Hyperelastic:
             cl, cr = self.in_contact(ql), self.in_contact(qr)
             first = jnp.where(cl & ~cr, 1.0, jnp.where(cr & ~cl, 0.0, first))
         for i in range(d):
-            Au = sum((first * AL[i][k] + (1.0 - first) * AR[i][k]) * us[k] for k in range(d))
+            # selected, not weighted, where one side is the donor: 0 * A of the other side is not 0 if
+            # that A is not finite
+            Au = sum(jnp.where(first == 1.0, AL[i][k], jnp.where(first == 0.0, AR[i][k],
+                                                                  first * AL[i][k] + (1.0 - first) * AR[i][k])) * us[k]
+                     for k in range(d))
             for j in range(d):
                 out.append(Au if j == axis else zero)
         return _pack(ql, out)
