@@ -132,7 +132,8 @@ def build_scheme(cfg: C.CaseConfig, devices: int = 1) -> Scheme:
         well_balanced=well_balanced_axes(cfg), lateral_balance=lateral_balance(cfg), vacuum_fraction=float(n.vacuum_fraction),
         strip_cells=strip_cells(cfg) if strips else 0,
         damping_time=float(cfg.preparation.damping_time), damping_until=float(cfg.preparation.until),
-        gravity_ramp=float(cfg.preparation.gravity_ramp), curl_cleaning=float(n.curl_cleaning), **_friction(cfg),
+        gravity_ramp=float(cfg.preparation.gravity_ramp), curl_cleaning=float(n.curl_cleaning),
+        constrained=n.distortion == "constrained", **_friction(cfg),
     )
 
 

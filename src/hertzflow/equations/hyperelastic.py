@@ -118,6 +118,14 @@ class Hyperelastic:
         d = self.dim
         return tuple(tuple(q[self.a_index(i, j)] for j in range(d)) for i in range(d))
 
+    def distortion_potentials(self, q):
+        """``psi_i = A_ik u_k`` of conserved states ``q``: the flux of ``A_ij`` along ``x_j`` (any ``j``)."""
+        d = self.dim
+        rho = q[0]
+        inv = jnp.where(rho > 0.0, 1.0 / jnp.where(rho > 0.0, rho, 1.0), 0.0)
+        u = [q[1 + k] * inv for k in range(d)]
+        return tuple(sum(q[self.a_index(i, k)] * u[k] for k in range(d)) for i in range(d))
+
     @property
     def reference_density(self):
         """``rho_0 = rho_s alpha_c0``: ``det A = rho/rho_0`` for the initial isotropic distortion."""

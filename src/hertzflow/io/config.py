@@ -165,11 +165,13 @@ class NumericsConfig(_Strict):
         "contact and loose grains or vacuum: 'donor' (upwind by the face velocity, as the mass) or 'contact' "
         "(the side in contact: the drifting distortion of loose grains does not enter the grains in contact)",
     )
-    distortion: Literal["conservative", "gpr"] = Field(
+    distortion: Literal["conservative", "gpr", "constrained"] = Field(
         "conservative",
-        description="granular model: evolve the distortion A in conservative form, or add the "
+        description="granular model: evolve the distortion A in conservative form; 'gpr': add the "
         "Godunov-Peshkov-Romenski term u_k (dA_ij/dx_k - dA_ik/dx_j) so that A is carried by the flow "
-        "where curl A has drifted",
+        "where curl A has drifted; 'constrained' (2D/3D, MUSCL-Hancock): conservative form with constrained "
+        "transport, the flux of A_ij along x_j taken from node values of A_ik u_k, so that a discrete curl A "
+        "stays zero to round-off",
     )
     curl_cleaning: Annotated[float, Field(ge=0, le=0.5)] = Field(
         0.0,
@@ -544,6 +546,14 @@ class CaseConfig(_Strict):
         if d == 3 and self.numerics.curl_cleaning > 0.25:
             raise ValueError(f"numerics.curl_cleaning = {self.numerics.curl_cleaning}: must be <= 0.25 in 3D (the "
                              f"stability limit of the explicit diffusion; 0.5 in 2D)")
+        if self.numerics.distortion == "constrained":
+            n = self.numerics
+            if not isinstance(self.material, GranularMaterialConfig) or d < 2:
+                raise ValueError("numerics.distortion = 'constrained': constrained transport of the distortion of the "
+                                 "granular model in 2D or 3D (material.model = 'granular', 2 or 3 grid axes)")
+            if n.reconstruction != "muscl-hancock" or n.positivity:
+                raise ValueError("numerics.distortion = 'constrained': needs numerics.reconstruction = 'muscl-hancock' "
+                                 "and numerics.positivity = false (it builds on the Hancock half-step cell states)")
         if self.physics.gravity and len(self.physics.gravity) != d:
             raise ValueError(f"physics.gravity = {self.physics.gravity}: needs {d} component(s), one per axis")
         gas = isinstance(self.material, IdealGasMaterialConfig)

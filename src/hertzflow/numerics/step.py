@@ -66,6 +66,9 @@ class Scheme:
     #: parabolic cleaning of curl A (granular model, ``numerics.curl_cleaning``): the diffusion number
     #: ``nu dt / h^2`` of ``dA_i/dt = -nu curl curl A_i`` per step, ``h`` the smallest cell size (0: off)
     curl_cleaning: float = 0.0
+    #: constrained transport of the distortion (granular model, ``numerics.distortion = "constrained"``):
+    #: the fluxes of ``A_ia`` along ``a`` come from node values of ``psi_i = A_ik u_k`` (``constrained_transport``)
+    constrained: bool = static(False)
     #: derived, not to be set: which parts controlled by a float are on (its value > 0)
     vacuum_on: bool = static(False)
     damping_on: bool = static(False)
@@ -166,17 +169,86 @@ def flux_divergence_padded(scheme, eq, qp, dt, dx):
     return _divergence(scheme, eq, eq.to_primitive(qp), dt, dx)
 
 
-def _face_divergence(eq, numflux, minus, plus, dx):
-    """``-sum_a dF_a/dx_a`` over the interior from evolved face states on region R."""
+def _face_divergence(eq, numflux, minus, plus, dx, centre=None):
+    """``-sum_a dF_a/dx_a`` over the interior from evolved face states on region R.
+
+    ``centre`` (conserved cell states on R at the half step): constrained transport of the
+    distortion (``constrained_transport``); the faces along each axis are then also computed on
+    the ghost layer of R across it, whose values the nodes on the boundary need."""
     dim = eq.dim
-    rhs = 0.0
+    keep = 0 if centre is not None else 1
+    fluxes = []
     for a in range(dim):
-        m = _crop(minus[a], dim, a, 1, 1)
-        p = _crop(plus[a], dim, a, 1, 1)
+        m = _crop(minus[a], dim, a, keep, keep)
+        p = _crop(plus[a], dim, a, keep, keep)
         n_r = m.shape[a + 1]  # = n + 2
-        f = numflux(eq, _sl(p, a, 0, n_r - 1), _sl(m, a, 1, n_r), a)  # n + 1 faces
+        fluxes.append(numflux(eq, _sl(p, a, 0, n_r - 1), _sl(m, a, 1, n_r), a))  # n + 1 faces
+    if centre is not None:
+        fluxes = constrained_transport(eq, fluxes, centre)
+    rhs = 0.0
+    for a, f in enumerate(fluxes):
         rhs = rhs - (_sl(f, a, 1, f.shape[a + 1]) - _sl(f, a, 0, f.shape[a + 1] - 1)) / dx[a]
     return rhs
+
+
+def _mean(x, axis):
+    """The mean of neighbours along ``axis`` (of an array without the variable axis): n -> n - 1."""
+    n = x.shape[axis]
+    return 0.5 * (jax.lax.slice_in_dim(x, 0, n - 1, axis=axis) + jax.lax.slice_in_dim(x, 1, n, axis=axis))
+
+
+def constrained_transport(eq, fluxes, centre):
+    """Face fluxes of the distortion that keep a discrete ``curl A`` exactly (``numerics.distortion =
+    "constrained"``).
+
+    In ``dA_ij/dt + d(A_ik u_k)/dx_j = 0`` the component ``A_ij`` has a flux along ``x_j`` only, the
+    same scalar ``psi_i = A_ik u_k`` for every ``j``: ``A_i`` changes by a gradient, and
+    ``curl A_i = 0`` is kept.  A Godunov scheme evaluates ``psi_i`` separately at the faces of each
+    axis, and the discrete curl drifts; the drift is a zero-energy mode (a column under a load slides
+    past its neighbours with its distortion turned into rotations, docs/ballast.md).  Here ``psi_i``
+    is first brought to the grid's nodes (corners), and the flux of ``A_ia`` on a face along ``a`` is
+    the mean of its nodes: the update of ``A_i`` is then a discrete gradient (differences along
+    ``a``, means along the other axes) of node values, and the node-centred discrete curl
+    (the same differences and means, which commute) does not change.  The flux-interpolated
+    constrained transport of Toth (2000, J. Comput. Phys. 161, 605) for the cell-centred
+    magnetic field, with the corner values of Gardiner and Stone (2005, J. Comput. Phys. 205,
+    509, eq. 41-45, the derivatives averaged: the transverse distortion has speed 0):
+
+        psi_node = sum_a mean_{b != a}(psi on the faces along a) - (d - 1) mean_all(psi of the cells)
+
+    which returns the face value of a one-dimensional problem along any axis (the faces across it
+    then carry the cell values), so a grid-aligned wave is computed as without it.
+
+    ``fluxes[a]``: faces along ``a`` (n + 1) by the cells of region R across (n + 2);
+    ``centre``: conserved states on R.  Returns the fluxes on the interior faces (n + 1 by n).
+    """
+    d = eq.dim
+    psi = eq.distortion_potentials(centre)  # per row i of A, on R
+    out = []
+    for a in range(d):
+        f = fluxes[a]
+        for b in range(d):
+            if b != a:
+                f = _sl(f, b, 1, f.shape[b + 1] - 1)
+        out.append(f)
+    for i in range(d):
+        cells = psi[i]
+        for b in range(d):
+            cells = _mean(cells, b)
+        node = -(d - 1) * cells
+        for a in range(d):
+            x = fluxes[a][eq.a_index(i, a)]
+            for b in range(d):
+                if b != a:
+                    x = _mean(x, b)
+            node = node + x
+        for a in range(d):
+            x = node
+            for b in range(d):
+                if b != a:
+                    x = _mean(x, b)
+            out[a] = out[a].at[eq.a_index(i, a)].set(x)
+    return out
 
 
 def _divergence(scheme, eq, w, dt, dx, q=None, kinds=None):
@@ -265,7 +337,8 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
             lambda m, p: _face_divergence(eq, numflux, m, p, dx), kinds,
             source=lambda qi: gravity_source(scheme, eq, qi, kinds, dx),
         )
-    rhs = _face_divergence(eq, numflux, [m + pred for m in minus], [p + pred for p in plus], dx)
+    centre = eq.to_conserved(wc) + pred if scheme.constrained else None
+    rhs = _face_divergence(eq, numflux, [m + pred for m in minus], [p + pred for p in plus], dx, centre=centre)
     q_half = None
     if eq.gravity_on:
         q_half = eq.to_conserved(wc) + pred
