@@ -58,6 +58,7 @@ def main():
     collapse_first_order(FIG / "collapse_first_order.png")
     heaps_first_order(FIG / "heaps_first_order.png")
     ballast_tracks(FIG / "ballast_vertical_stress.png")
+    slow_load(FIG / "ballast_slow_load.png")
     deposits()
 
 
@@ -791,6 +792,64 @@ def ballast_tracks(path):
               "min volume fraction", float(ds.volume_fraction.min()), "max pressure [kPa]",
               float(ds.pressure.max()) / 1e3)
     return now, before
+
+
+#: docs/ballast.md, "Why": one sleeper at x = 1.2 m under a slow (0.2 s) 1 kPa half-sine, to the load's peak,
+#: on the grid of tests/test_ballast.py, without relaxation.loose_grains (the bed stays linear)
+SLOW_LOAD = {"grid.cells": [132, 16], "time.end": 0.105, "time.outputs": 1, "boundary.y_upper.first": 1.2,
+             "boundary.y_upper.number": 1, "boundary.y_upper.duration": 0.2, "boundary.y_upper.count": 1,
+             "boundary.y_upper.amplitude": 1e3, "relaxation.loose_grains": False}
+SLOW_LOAD_SCHEMES = {
+    "MUSCL-Hancock (the case)": {},
+    "MUSCL-Hancock, 264 x 32": {"grid.cells": [264, 32]},
+    "constrained transport": {"numerics.distortion": "constrained"},
+    "first order, lateral balance": {"numerics.reconstruction": "godunov"},
+    "first order, lateral balance, 264 x 32": {"numerics.reconstruction": "godunov", "grid.cells": [264, 32]},
+}
+
+
+def slow_load(path, schemes=SLOW_LOAD_SCHEMES):
+    """docs/ballast.md, "Why": the vertical stress under a slowly loaded sleeper, over that of the top
+    cell, against depth (under the sleeper) and across the bed at 0.21 m depth, for the schemes of
+    ``SLOW_LOAD_SCHEMES``, with the elastic layer on a rigid base.  About 6 minutes on 2 cores."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from scipy.interpolate import RegularGridInterpolator
+
+    from hertzflow.analysis import track
+
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.8))
+    z = np.linspace(0.0125, 0.39, 60)
+    ax[0].plot(track.layer_strip_stress(z, 0.25, 0.4, 0.3, 1.0)[0], z, "k", lw=1.2,
+               label="elastic layer on a rigid base (Poisson 0.3)")
+    for k, (label, over) in enumerate(schemes.items()):
+        with tempfile.TemporaryDirectory() as tmp:
+            ds = run(ROOT / "examples" / "ballast_track_2d.toml", {**SLOW_LOAD, **over}, output=tmp)
+        x, y = ds.x.values, ds.y.values
+        sv = -(ds.stress_yy.isel(time=-1) - ds.stress_yy.isel(time=0)).transpose("x", "y").values
+        f = RegularGridInterpolator((x, y), sv, bounds_error=False, fill_value=None)
+        top = float(f([(1.2, y[-1])])[0])
+        depth = 0.4 - y
+        ax[0].plot(f(np.stack([np.full_like(y, 1.2), y], axis=1)) / top, depth, "o-", ms=3, color=f"C{k}", label=label)
+        xs = np.linspace(0.6, 1.8, 241)
+        ax[1].plot(xs, f(np.stack([xs, np.full_like(xs, 0.4 - 0.2125)], axis=1)) / top, color=f"C{k}", label=label)
+        r = f([(1.2, 0.4 - d) for d in (0.1125, 0.2125, 0.3375)]) / top
+        print("slow load:", label, "vertical stress over the top cell's at 0.11/0.21/0.34 m", np.round(r, 3))
+    ax[0].invert_yaxis()
+    ax[0].set_xlabel("vertical stress / that of the top cell")
+    ax[0].set_ylabel("depth under the sleeper [m]")
+    ax[0].legend(fontsize=7)
+    ax[1].axvspan(1.075, 1.325, color="0.9", label="sleeper")
+    ax[1].set_xlabel("x [m]")
+    ax[1].set_ylabel("vertical stress at 0.21 m / that of the top cell")
+    ax[1].set_title("across the bed at 0.21 m depth", fontsize=9)
+    fig.suptitle("A slow (0.2 s) 1 kPa sleeper load at its peak: the schemes creep towards a column without shear",
+                 fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def vertical_stress_figure(now, before, path, thickness=0.4):

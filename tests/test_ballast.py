@@ -374,8 +374,10 @@ def test_3d_sleeper_load_spreads_as_a_strip_between_walls(tmp_path):
 
 @pytest.mark.xfail(strict=True, reason="measured: under a 0.2 s half-sine the vertical stress stays at 98-103 % of "
                    "the load at every depth (at 20 ms, 23 kPa: 98, 92, 90 %); the spreading under the case's 10 ms "
-                   "pulse is mostly dynamic (at its peak: 84, 68, 56 %, the elastic layer 87, 67, 52); with curl "
-                   "cleaning 0.1: 92, 87, 84 % (docs/ballast.md)")
+                   "pulse is mostly dynamic (at its peak: 84, 68, 56 %, the elastic layer 87, 67, 52). The acoustic "
+                   "flux's static states need a continuous traction on every face, minmod clips the shear stress's "
+                   "extrema, and the bed creeps until it carries no shear; constrained transport: 97, 89, 84 %; "
+                   "first-order faces with the lateral balance (1 kPa): 95, 83, 66 % (docs/ballast.md, 'Why')")
 def test_slow_sleeper_load_spreads_as_an_elastic_layer(tmp_path):
     """One sleeper, loaded by a slow half-sine (0.2 s, 20 times the layer's first vertical period): at the
     load's peak the bed is in static equilibrium, and the vertical stress under the sleeper must fall
