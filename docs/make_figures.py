@@ -52,6 +52,7 @@ def main():
     heap_curl(FIG / "heap_curl.png", {k: runs[k] for k in HEAP_CURL})  # the same runs, to the end of the ramp
     heap_curl_cleaning(FIG / "heap_curl_cleaning.png", runs[HEAP_CURL[0]])  # s = 0: the 48 x 16 drag run
     heap_cleaning_variants()
+    heap_constrained()
     resting_velocity_and_surface_cleaning(FIG / "resting_velocity.png")
     heap_first_order_grids()
     lateral_balance(FIG / "lateral_balance.png")
@@ -792,6 +793,31 @@ def ballast_tracks(path):
               "min volume fraction", float(ds.volume_fraction.min()), "max pressure [kPa]",
               float(ds.pressure.max()) / 1e3)
     return now, before
+
+
+def heap_constrained(times=(0.5, 1.0, 1.5, 2.0)):
+    """The table of docs/piles.md, "constrained transport keeps the heap in contact longer": the
+    gravity-ramp heap (``HEAP_RAMP_VARIANT``, drag on, 48 x 16, to 2 s) with and without
+    ``numerics.distortion = "constrained"`` (about 1 minute on 2 cores)."""
+    from hertzflow.analysis import repose
+
+    case, variant = _heap_ramp_case()
+    runs = {label: run(case, variant + extra + ["time.end=2.0", "time.outputs=20"])
+            for label, extra in (("constrained", ['numerics.distortion="constrained"']), ("plain", []))}
+    print("| t [s] | bulk cells | rms speed [mm/s] | curl_h(A) dx, rms | largest q/p in the bulk | surface moved [m] |")
+    for t in times:
+        row = []
+        for ds in runs.values():
+            k = int(np.argmin(np.abs(ds.time.values - t)))
+            st, inv = heap_stress_state(ds, k), heap_involution(ds, k)
+            h0 = repose.deposit(ds, 1, [0.0], 0.3, time=0)[1]
+            h = repose.deposit(ds, 1, [0.0], 0.3, time=k)[1]
+            row.append((int(st["bulk"].sum()), 1e3 * st["bulk_speed"], inv["curl_rms"], float(st["ratio"][st["bulk"]].max()),
+                        float(np.max(np.abs(h - h0)))))
+        (a, b) = row
+        print(f"| {t} | {a[0]} / {b[0]} | {a[1]:.1f} / {b[1]:.1f} | {a[2]:.1e} / {b[2]:.1e} | {a[3]:.2f} / {b[3]:.2f} "
+              f"| {a[4]:.3f} / {b[4]:.3f} |")
+    return runs
 
 
 #: docs/ballast.md, "Why": one sleeper at x = 1.2 m under a slow (0.2 s) 1 kPa half-sine, to the load's peak,

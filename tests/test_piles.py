@@ -515,7 +515,7 @@ def _late_flanks(ds, after):
                    "96 x 40, below the ballast range; direct-shear angles of 44.5 and 49.8 degrees end at 33-35 "
                    "there too, and on 192 x 80 the flank is at 25 degrees at 3 s (docs/piles.md)")
 def test_ballast_parameter_set_gives_a_flank_of_35_to_45_degrees(tmp_path):
-    """The candidate ballast set (examples/column_collapse_ballast_2d.toml, full size, 3 s; 10-18 min
+    """The candidate ballast set (examples/column_collapse_ballast_2d.toml, full size, 3 s; about a minute
     here, direct-shear angle 39.5 degrees): the deposit's flank, every snapshot of the last second, lies
     in the 35-45 degree range of railway ballast."""
     from conftest import EXAMPLES
