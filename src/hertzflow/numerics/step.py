@@ -212,7 +212,8 @@ def constrained_transport(eq, fluxes, centre):
     (the same differences and means, which commute) does not change.  The flux-interpolated
     constrained transport of Toth (2000, J. Comput. Phys. 161, 605) for the cell-centred
     magnetic field, with the corner values of Gardiner and Stone (2005, J. Comput. Phys. 205,
-    509, eq. 41-45, the derivatives averaged: the transverse distortion has speed 0):
+    509: face values carried to the corner by the cell-to-face derivatives, here averaged over both
+    sides instead of upwinded, since the transverse distortion has speed 0):
 
         psi_node = sum_a mean_{b != a}(psi on the faces along a) - (d - 1) mean_all(psi of the cells)
 
