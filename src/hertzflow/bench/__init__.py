@@ -41,6 +41,9 @@ CASES = {
     "granular-acoustic-2d": ("shear_band_2d", lambda n: ["grid.lower=[-10.0, -10.0]", "grid.upper=[10.0, 10.0]",
                                                          f"grid.cells=[{n}, {n}]", 'boundary.y_lower="transmissive"',
                                                          'boundary.y_upper="transmissive"', 'numerics.flux="acoustic"']),
+    # the same with constrained transport of the distortion (numerics.distortion = "constrained")
+    "granular-constrained-2d": ("shear_band_2d", lambda n: CASES["granular-acoustic-2d"][1](n)
+                                + ['numerics.distortion="constrained"']),
     "granular-3d": ("shear_band_2d", lambda n: ["grid.lower=[-10.0, -10.0, -10.0]", "grid.upper=[10.0, 10.0, 10.0]",
                                                 f"grid.cells=[{n}, {n}, {n}]", 'boundary.y_lower="transmissive"',
                                                 'boundary.y_upper="transmissive"', "initial.left.velocity=[0.0, 96.958, 0.0]",
@@ -48,6 +51,7 @@ CASES = {
 }
 DEFAULT_SIZES = {"hertz-1d": [10_000, 100_000, 1_000_000], "hertz-full-1d": [1_000_000], "euler-2d": [128, 512],
                  "hertz-2d": [512], "hertz-3d": [64], "granular-2d": [128, 256], "granular-acoustic-2d": [256],
+                 "granular-constrained-2d": [256],
                  "granular-3d": [32]}
 
 

@@ -21,6 +21,7 @@ from ..pytree import pytree_dataclass, static
 from .boundaries import pad
 from . import positivity as _positivity
 from . import well_balanced as _wb
+from ..xla import materialize
 from .fluxes import FLUXES, paired
 from .reconstruction import LIMITERS
 
@@ -184,7 +185,8 @@ def _face_divergence(eq, numflux, minus, plus, dx, centre=None):
         n_r = m.shape[a + 1]  # = n + 2
         fluxes.append(numflux(eq, _sl(p, a, 0, n_r - 1), _sl(m, a, 1, n_r), a))  # n + 1 faces
     if centre is not None:
-        fluxes = constrained_transport(eq, fluxes, centre)
+        # held in memory: each node value reads faces of every axis, and XLA would recompute the fluxes
+        fluxes = constrained_transport(eq, materialize(fluxes), centre)
     rhs = 0.0
     for a, f in enumerate(fluxes):
         rhs = rhs - (_sl(f, a, 1, f.shape[a + 1]) - _sl(f, a, 0, f.shape[a + 1] - 1)) / dx[a]
