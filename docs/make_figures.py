@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from hertzflow.analysis import convergence
+from hertzflow.analysis.heap import grid_scale, involution as heap_involution, stress_state as heap_stress_state
 from hertzflow.simulation import run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -203,22 +204,6 @@ def heap_gravity_ramp(path, runs=None):
     return runs
 
 
-def heap_stress_state(ds, k):
-    """Stress ratio ``q/p`` and grain speed of snapshot ``k`` of a 2D heap; ``bulk``: stressed cells
-    (``p`` above 1e-3 of its largest value) whose eight neighbours are stressed too."""
-    s = ds.isel(time=k)
-    sxx, syy, sxy = s.stress_xx.values, s.stress_yy.values, s.stress_xy.values
-    p = -(sxx + syy) / 2
-    q = np.sqrt(((sxx - syy) / 2) ** 2 + sxy ** 2)
-    stressed = p > 1e-3 * max(float(p.max()), 1e-300)
-    ratio = np.where(stressed, q / np.where(stressed, p, 1.0), 0.0)
-    speed = np.sqrt(s.velocity_x.values ** 2 + s.velocity_y.values ** 2)
-    pad = np.pad(stressed, 1)
-    bulk = stressed & np.all([np.roll(np.roll(pad, i, 0), j, 1)[1:-1, 1:-1] for i in (-1, 0, 1) for j in (-1, 0, 1)], axis=0)
-    return dict(stressed=stressed, bulk=bulk, ratio=ratio, speed=speed, grains=s.volume_fraction.values > 0.3,
-                bulk_speed=float(np.sqrt(np.mean(speed[bulk] ** 2))) if bulk.any() else 0.0)
-
-
 #: the runs of ``heap_curl``: those of ``HEAP_RAMP`` with the drag, on two grids (to the end of the ramp)
 HEAP_CURL = ("ramp 0.5 s + drag, 48 x 16", "ramp 0.5 s + drag, 96 x 32")
 
@@ -235,43 +220,6 @@ def _heap_ramp_runs(labels):
     """The runs of ``HEAP_RAMP`` named in ``labels``, to 2 s (the fine grid to 0.5 s)."""
     case, variant = _heap_ramp_case()
     return {k: run(case, HEAP_RAMP[k](variant + ["time.end=2.0", "time.outputs=20"])) for k in labels}
-
-
-def grid_scale(u):
-    """``(smooth, grid-scale)`` parts of a 2D field: the [1 2 1] x [1 2 1] / 16 filter (edge cells
-    repeated) removes the (-1)^i, (-1)^j and (-1)^(i+j) modes exactly; the rest is the grid-scale part."""
-    up = np.pad(u, 1, mode="edge")
-    w = np.outer([1.0, 2.0, 1.0], [1.0, 2.0, 1.0]) / 16.0
-    smooth = sum(w[i, j] * up[i:i + u.shape[0], j:j + u.shape[1]] for i in range(3) for j in range(3))
-    return smooth, u - smooth
-
-
-def heap_involution(ds, k):
-    """Snapshot ``k`` of a 2D heap: the incompatibility ``|curl_h A| dx`` (central differences, row by row,
-    ``D_x A_iy - D_y A_ix``) and the smooth and grid-scale parts of the grain velocity, rms over the bulk
-    of ``heap_stress_state`` (its interior cells, where the central differences are defined)."""
-    st = heap_stress_state(ds, k)
-    s = ds.isel(time=k)
-    dx, dy = float(ds.x[1] - ds.x[0]), float(ds.y[1] - ds.y[0])
-    inner = st["bulk"].copy()
-    inner[[0, -1], :] = False
-    inner[:, [0, -1]] = False
-    curl = np.zeros(inner.shape)
-    for i in "xy":
-        ax, ay = s[f"distortion_{i}x"].values, s[f"distortion_{i}y"].values
-        c = np.zeros(inner.shape)
-        c[1:-1, 1:-1] = (ay[2:, 1:-1] - ay[:-2, 1:-1]) / (2 * dx) - (ax[1:-1, 2:] - ax[1:-1, :-2]) / (2 * dy)
-        curl += c * c
-    curl = np.sqrt(curl) * dx
-    parts = [grid_scale(s[f"velocity_{a}"].values) for a in "xy"]
-    smooth = np.sqrt(sum(p[0] ** 2 for p in parts))
-    osc = np.sqrt(sum(p[1] ** 2 for p in parts))
-
-    def rms(f):
-        return float(np.sqrt(np.mean(f[inner] ** 2))) if inner.any() else float("nan")
-
-    return dict(inner=inner, curl=curl, osc=osc, curl_rms=rms(curl), shear_rms=rms(s.shear_strain.values),
-                smooth_rms=rms(smooth), osc_rms=rms(osc), cells=int(inner.sum()))
 
 
 def heap_curl(path, runs=None):

@@ -142,3 +142,29 @@ def test_constrained_transport_rejects_what_it_cannot_do(grid, numerics, message
         load_case(c)
     assert str(err.value).startswith("numerics.distortion = 'constrained'"), str(err.value)
     assert message in str(err.value)
+
+
+def test_constrained_transport_keeps_a_heap_under_the_gravity_ramp_compatible():
+    """The 20 degree heap of examples/pile_stability_2d.toml built stress-free and loaded by the gravity
+    ramp (its variant "..., gravity ramp", coarsened to 24 x 8, to 1 s): constrained transport keeps the
+    incompatibility of the bulk's distortion far below that of the plain faces, and the bulk creeps more
+    slowly.  It still creeps (docs/piles.md, "constrained transport keeps the heap in contact longer")."""
+    import tomllib
+
+    from conftest import EXAMPLES
+    from hertzflow.analysis import heap
+    from hertzflow.simulation import run
+
+    case = tomllib.loads((EXAMPLES / "pile_stability_2d.toml").read_text())
+    variant = next(v["set"] for v in case["piles"]["variant"] if v["name"].endswith("gravity ramp"))
+    case = {k: v for k, v in case.items() if k not in ("study", "piles")}
+    late = {}
+    for label, extra in (("constrained", ['numerics.distortion="constrained"']), ("plain", [])):
+        ds = run(case, variant + extra + ["grid.cells=[24,8]", "time.end=1.0", "time.outputs=4"])
+        rows = [(heap.involution(ds, k)["curl_rms"], heap.stress_state(ds, k)["bulk_speed"])
+                for k in range(len(ds.time)) if ds.time.values[k] >= 0.5]
+        late[label] = np.max(rows, axis=0)
+    # measured (largest over 0.5-1 s): curl_h(A) dx 3.9e-3 against 5.4e-2, bulk speed 3.0 against 20.7 mm/s
+    assert late["constrained"][0] < 0.25 * late["plain"][0], late
+    assert late["constrained"][1] < 0.5 * late["plain"][1], late
+    assert late["constrained"][1] > 1e-4, late  # it still creeps
