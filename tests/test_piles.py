@@ -143,7 +143,9 @@ def test_heap_run_reports_its_deposit(heap):
                    "kinetic energy does not decay; the gravity-ramp heap with well-balanced first-order acoustic "
                    "faces, lateral balance, surface_distortion = 'contact' and loose_grains holds its stress ratio "
                    "for 6 s, but its surface cells, at the contact threshold, fall at 1-3.5 mm/s, and their fall "
-                   "holds back the stress imbalance that would compact them (docs/piles.md)")
+                   "holds back the stress imbalance that would compact them; constrained transport of the "
+                   "distortion keeps the gravity-ramp heap compatible and halves its creep, but it creeps "
+                   "(docs/piles.md)")
 def test_heap_below_the_friction_angle_stands(heap):
     """The issue's criterion: a pile below the angle of repose stands: its surface moves < 1 cell, and it is
     at rest (kinetic energy below 1e-6 of its peak, the settling criterion of the collapse)."""
