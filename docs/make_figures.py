@@ -779,13 +779,14 @@ SLOW_LOAD_SCHEMES = {
     "constrained transport": {"numerics.distortion": "constrained"},
     "first order, lateral balance": {"numerics.reconstruction": "godunov"},
     "first order, lateral balance, 264 x 32": {"numerics.reconstruction": "godunov", "grid.cells": [264, 32]},
+    "first order, lateral balance, 528 x 64": {"numerics.reconstruction": "godunov", "grid.cells": [528, 64]},
 }
 
 
 def slow_load(path, schemes=SLOW_LOAD_SCHEMES):
     """docs/ballast.md, "Why": the vertical stress under a slowly loaded sleeper, over that of the top
     cell, against depth (under the sleeper) and across the bed at 0.21 m depth, for the schemes of
-    ``SLOW_LOAD_SCHEMES``, with the elastic layer on a rigid base.  About 6 minutes on 2 cores."""
+    ``SLOW_LOAD_SCHEMES``, with the elastic layer on a rigid base.  About 13 minutes on 2 cores."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -819,8 +820,8 @@ def slow_load(path, schemes=SLOW_LOAD_SCHEMES):
     ax[1].set_xlabel("x [m]")
     ax[1].set_ylabel("vertical stress at 0.21 m / that of the top cell")
     ax[1].set_title("across the bed at 0.21 m depth", fontsize=9)
-    fig.suptitle("A slow (0.2 s) 1 kPa sleeper load at its peak: the schemes creep towards a column without shear",
-                 fontsize=10)
+    fig.suptitle("A slow (0.2 s) 1 kPa sleeper load at its peak: MUSCL-Hancock creeps into a column without shear; "
+                 "the first-order balanced faces converge to the elastic layer", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
