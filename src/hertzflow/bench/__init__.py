@@ -38,9 +38,7 @@ CASES = {
                                                 f"grid.cells=[{n}, {n}]", 'boundary.y_lower="transmissive"',
                                                 'boundary.y_upper="transmissive"']),
     # the same with the traction-velocity flux of the collapse and track examples (numerics.flux = "acoustic")
-    "granular-acoustic-2d": ("shear_band_2d", lambda n: ["grid.lower=[-10.0, -10.0]", "grid.upper=[10.0, 10.0]",
-                                                         f"grid.cells=[{n}, {n}]", 'boundary.y_lower="transmissive"',
-                                                         'boundary.y_upper="transmissive"', 'numerics.flux="acoustic"']),
+    "granular-acoustic-2d": ("shear_band_2d", lambda n: CASES["granular-2d"][1](n) + ['numerics.flux="acoustic"']),
     # the same with constrained transport of the distortion (numerics.distortion = "constrained")
     "granular-constrained-2d": ("shear_band_2d", lambda n: CASES["granular-acoustic-2d"][1](n)
                                 + ['numerics.distortion="constrained"']),

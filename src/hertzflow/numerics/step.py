@@ -193,10 +193,14 @@ def _face_divergence(eq, numflux, minus, plus, dx, centre=None):
     return rhs
 
 
-def _mean(x, axis):
-    """The mean of neighbours along ``axis`` (of an array without the variable axis): n -> n - 1."""
-    n = x.shape[axis]
-    return 0.5 * (jax.lax.slice_in_dim(x, 0, n - 1, axis=axis) + jax.lax.slice_in_dim(x, 1, n, axis=axis))
+def _means(x, skip=None):
+    """The mean of neighbours (n -> n - 1) along every axis of ``x`` (an array without the variable
+    axis) but ``skip``."""
+    for b in range(x.ndim):
+        if b != skip:
+            n = x.shape[b]
+            x = 0.5 * (jax.lax.slice_in_dim(x, 0, n - 1, axis=b) + jax.lax.slice_in_dim(x, 1, n, axis=b))
+    return x
 
 
 def constrained_transport(eq, fluxes, centre):
@@ -227,30 +231,11 @@ def constrained_transport(eq, fluxes, centre):
     """
     d = eq.dim
     psi = eq.distortion_potentials(centre)  # per row i of A, on R
-    out = []
-    for a in range(d):
-        f = fluxes[a]
-        for b in range(d):
-            if b != a:
-                f = _sl(f, b, 1, f.shape[b + 1] - 1)
-        out.append(f)
+    out = [_crop(f, d, a, 1, 1) for a, f in enumerate(fluxes)]
     for i in range(d):
-        cells = psi[i]
-        for b in range(d):
-            cells = _mean(cells, b)
-        node = -(d - 1) * cells
+        node = -(d - 1) * _means(psi[i]) + sum(_means(fluxes[a][eq.a_index(i, a)], skip=a) for a in range(d))
         for a in range(d):
-            x = fluxes[a][eq.a_index(i, a)]
-            for b in range(d):
-                if b != a:
-                    x = _mean(x, b)
-            node = node + x
-        for a in range(d):
-            x = node
-            for b in range(d):
-                if b != a:
-                    x = _mean(x, b)
-            out[a] = out[a].at[eq.a_index(i, a)].set(x)
+            out[a] = out[a].at[eq.a_index(i, a)].set(_means(node, skip=a))
     return out
 
 
