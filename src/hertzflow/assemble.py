@@ -133,7 +133,7 @@ def build_scheme(cfg: C.CaseConfig, devices: int = 1) -> Scheme:
         strip_cells=strip_cells(cfg) if strips else 0,
         damping_time=float(cfg.preparation.damping_time), damping_until=float(cfg.preparation.until),
         gravity_ramp=float(cfg.preparation.gravity_ramp), curl_cleaning=float(n.curl_cleaning),
-        constrained=n.distortion == "constrained", **_friction(cfg),
+        constrained=n.distortion == "constrained", static_bound=n.static_bound, **_friction(cfg),
     )
 
 

@@ -56,6 +56,7 @@ import numpy as np
 from ..materials import thermo
 from ..materials.granular import determinant, shear_strain_squared
 from ..numerics.fluxes import paired
+from ..numerics.reconstruction import minmod
 from ..pytree import pytree_dataclass, static
 from ..xla import materialize
 from .base import register_equations
@@ -326,7 +327,7 @@ class Hyperelastic:
                 out.append(Au if j == axis else zero)
         return _pack(q, out)
 
-    def acoustic_flux(self, ql, qr, axis: int, balance=None):
+    def acoustic_flux(self, ql, qr, axis: int, balance=None, bound=None):
         """Godunov-type flux from the acoustic (traction-velocity) Riemann problem of each face.
 
         Impedances ``Z_k = rho_k (max(c_L, c_R) + |u_nR - u_nL|)`` (``c``: each side's fastest
@@ -361,6 +362,13 @@ class Hyperelastic:
         one-sided ones, ``t*_R = t*_L + balance``.  A column at rest in that equilibrium then has
         ``u* = 0`` at every face: without it, the cells of a resting layer keep the velocity
         ``-g dx / (2 c)`` that cancels the hydrostatic jump in ``u*`` (docs/piles.md).
+
+        ``bound`` (``numerics.static_bound``, MUSCL-Hancock faces): ``(J, on)``, per traction component
+        the jump of the cell tractions beyond the static balance (``numerics.step._static_bounds``);
+        where ``on``, ``u*`` sees ``minmod(t_R - t_L, J)`` instead of the reconstructed jump.  At rest in
+        a discrete equilibrium ``J = 0`` and the faces do not creep, where minmod's clipped extrema
+        would make them (docs/ballast.md, "Why"); in a wave the cells' momentum residual makes ``J``
+        the larger, and the flux hardly changes.  ``t*`` keeps the reconstructed tractions.
         """
         d = self.dim
 
@@ -387,7 +395,11 @@ class Hyperelastic:
         wR = 1.0 - wL
         if balance is not None:  # the equilibrium's own jump is no wave
             tR = [tR[i] if balance[i] is None else tR[i] - balance[i] for i in range(d)]
-        us = [wL * uL[i] + wR * uR[i] + jnp.where(ok, (tR[i] - tL[i]) / safe, 0.0) for i in range(d)]
+        jumps = [tR[i] - tL[i] for i in range(d)]
+        if bound is not None:  # numerics.static_bound: no more than the jump beyond the static balance
+            J, on = bound
+            jumps = [jnp.where(on, minmod(jumps[i], J[i]), jumps[i]) for i in range(d)]
+        us = [wL * uL[i] + wR * uR[i] + jnp.where(ok, jumps[i] / safe, 0.0) for i in range(d)]
         ts = [wR * tL[i] + wL * tR[i] + ZL * wR * (uR[i] - uL[i]) for i in range(d)]
         if balance is not None:  # (t*_L + t*_R) / 2
             ts = [ts[i] if balance[i] is None else ts[i] + 0.5 * balance[i] for i in range(d)]

@@ -159,6 +159,13 @@ class NumericsConfig(_Strict):
         "stress gradients and the weight balance at rest, -dx_a (sum_{b != a} d sigma_ib/dx_b + rho g_i) for "
         "every component i, bounded by the jump itself; false: the weight along gravity only",
     )
+    static_bound: bool = Field(
+        False,
+        description="granular model, MUSCL-Hancock with flux = 'acoustic' (2D/3D): the traction jump that "
+        "drives the face velocity is bounded by the jump of the cell tractions beyond the static balance, "
+        "t_k+1 - t_k + dx_a (sum_{b != a} d sigma_ib/dx_b + rho g_i), so that a bed at rest in equilibrium "
+        "does not creep where the limiter clips the stress's extrema (docs/ballast.md)",
+    )
     surface_distortion: Literal["donor", "contact"] = Field(
         "donor",
         description="granular model, flux = 'acoustic': the distortion carried across a face between grains in "
@@ -554,6 +561,13 @@ class CaseConfig(_Strict):
             if n.reconstruction != "muscl-hancock" or n.positivity:
                 raise ValueError("numerics.distortion = 'constrained': needs numerics.reconstruction = 'muscl-hancock' "
                                  "and numerics.positivity = false (it builds on the Hancock half-step cell states)")
+        if self.numerics.static_bound:
+            n = self.numerics
+            if not (isinstance(self.material, GranularMaterialConfig) and d >= 2 and n.flux == "acoustic"
+                    and n.reconstruction == "muscl-hancock" and not n.positivity):
+                raise ValueError("numerics.static_bound = true: bounds the traction jump of the acoustic flux on "
+                                 "MUSCL-Hancock faces; needs material.model = 'granular', 2 or 3 grid axes, "
+                                 "numerics.flux = 'acoustic', reconstruction = 'muscl-hancock' and positivity = false")
         if self.physics.gravity and len(self.physics.gravity) != d:
             raise ValueError(f"physics.gravity = {self.physics.gravity}: needs {d} component(s), one per axis")
         gas = isinstance(self.material, IdealGasMaterialConfig)

@@ -59,7 +59,7 @@ def hll(eq, ql, qr, axis):
 
 
 @register_flux("acoustic")
-def acoustic(eq, ql, qr, axis, balance=None):
+def acoustic(eq, ql, qr, axis, balance=None, bound=None):
     """The acoustic (traction-velocity) Godunov flux of the granular model (``Hyperelastic.acoustic_flux``);
     ``balance``: the equilibrium traction jump across each face (well-balanced first-order faces)."""
-    return eq.acoustic_flux(ql, qr, axis, balance)
+    return eq.acoustic_flux(ql, qr, axis, balance, bound)

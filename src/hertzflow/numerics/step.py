@@ -45,6 +45,9 @@ class Scheme:
     #: well-balanced first-order acoustic faces also balance the lateral stress gradients and every
     #: component of the weight (``numerics.lateral_balance``; 2D and 3D)
     lateral_balance: bool = static(False)
+    #: MUSCL-Hancock acoustic faces: the traction jump in the face velocity bounded by the cell jump
+    #: beyond the static balance (``numerics.static_bound``)
+    static_bound: bool = static(False)
     #: vacuum treatment: cells below this volume fraction are reset to rest at it (0: off)
     vacuum_fraction: float = 0.0
     #: flux divergence computed in strips of about this many cells along the first axis,
@@ -170,7 +173,7 @@ def flux_divergence_padded(scheme, eq, qp, dt, dx):
     return _divergence(scheme, eq, eq.to_primitive(qp), dt, dx)
 
 
-def _face_divergence(eq, numflux, minus, plus, dx, centre=None):
+def _face_divergence(eq, numflux, minus, plus, dx, centre=None, bounds=None):
     """``-sum_a dF_a/dx_a`` over the interior from evolved face states on region R.
 
     ``centre`` (conserved cell states on R at the half step): constrained transport of the
@@ -183,7 +186,11 @@ def _face_divergence(eq, numflux, minus, plus, dx, centre=None):
         m = _crop(minus[a], dim, a, keep, keep)
         p = _crop(plus[a], dim, a, keep, keep)
         n_r = m.shape[a + 1]  # = n + 2
-        fluxes.append(numflux(eq, _sl(p, a, 0, n_r - 1), _sl(m, a, 1, n_r), a))  # n + 1 faces
+        if bounds is None:
+            fluxes.append(numflux(eq, _sl(p, a, 0, n_r - 1), _sl(m, a, 1, n_r), a))  # n + 1 faces
+        else:
+            fluxes.append(numflux(eq, _sl(p, a, 0, n_r - 1), _sl(m, a, 1, n_r), a,
+                                  bound=_widen(bounds[a], dim, a) if keep == 0 else bounds[a]))
     if centre is not None:
         # held in memory: each node value reads faces of every axis, and XLA would recompute the fluxes
         fluxes = constrained_transport(eq, materialize(fluxes), centre)
@@ -326,7 +333,10 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
             source=lambda qi: gravity_source(scheme, eq, qi, kinds, dx),
         )
     centre = eq.to_conserved(wc) + pred if scheme.constrained else None
-    rhs = _face_divergence(eq, numflux, [m + pred for m in minus], [p + pred for p in plus], dx, centre=centre)
+    # held in memory: each face's flux components read them (XLA would recompute the cell stresses)
+    bounds = materialize(_static_bounds(eq, w, dx, kinds)) if scheme.static_bound else None
+    rhs = _face_divergence(eq, numflux, [m + pred for m in minus], [p + pred for p in plus], dx, centre=centre,
+                           bounds=bounds)
     q_half = None
     if eq.gravity_on:
         q_half = eq.to_conserved(wc) + pred
@@ -375,6 +385,40 @@ def _lateral_terms(eq, w, dx, kinds):
         X = [sum(cells(deriv[b, i], a, skip=(b,)) for b in range(dim) if b != a) for i in range(dim)]
         out.append((X, [cells(sig[i][a], a) for i in range(dim)]))
     return out
+
+
+def _static_bounds(eq, w, dx, kinds):
+    """Per axis ``a``: ``(J, on)`` on the interior faces along ``a`` (``numerics.static_bound``): ``J[i]``,
+    the jump of the cell tractions ``sigma_ia`` across each face beyond the one that the lateral stress
+    gradients and the weight balance at rest, ``t_i,k+1 - t_i,k + dx_a (mean of sum_{b != a}
+    d sigma_ib/dx_b + rho_f g_i)``: zero in a discrete static equilibrium; ``on``: faces between two
+    cells in contact that are not on the boundary."""
+    dim, ng = eq.dim, GHOSTS
+    n_pad = w.shape[1:]
+    sl = jax.lax.slice_in_dim
+    out = []
+    for a, (X, t) in enumerate(_lateral_terms(eq, w, dx, kinds)):
+        q = w
+        for e in range(dim):
+            q = sl(q, ng - 1, n_pad[e] - ng + 1, axis=e + 1) if e == a else sl(q, ng, n_pad[e] - ng, axis=e + 1)
+        q = eq.to_conserved(q)
+        n_f = q.shape[a + 1] - 1
+        pair = lambda x, k: sl(x, k, n_f + k, axis=a)  # noqa: E731 (the cells below / above each face)
+        contact = eq.in_contact(q)
+        inner = (jnp.arange(n_f) > 0) & (jnp.arange(n_f) < n_f - 1)
+        on = pair(contact, 0) & pair(contact, 1) & inner.reshape([-1 if b == a else 1 for b in range(dim)])
+        rho_f = 0.5 * (pair(q[0], 0) + pair(q[0], 1))
+        J = [pair(t[i], 1) - pair(t[i], 0) + dx[a] * (0.5 * (pair(X[i], 0) + pair(X[i], 1)) + rho_f * eq.gravity[i])
+             for i in range(dim)]
+        out.append((J, on))
+    return out
+
+
+def _widen(bound, dim, a):
+    """A bound on the interior faces, padded with unbounded faces on the ghost layer across ``a``."""
+    J, on = bound
+    width = [(1, 1) if b != a else (0, 0) for b in range(dim)]
+    return [jnp.pad(j, width) for j in J], jnp.pad(on, width)
 
 
 def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral, carry):
