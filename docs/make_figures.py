@@ -743,15 +743,20 @@ def ballast_tracks(path):
     return now, before
 
 
-def heap_constrained(times=(0.5, 1.0, 1.5, 2.0)):
+HEAP_CONSTRAINED_VARIANTS = {"constrained": ['numerics.distortion="constrained"'], "plain": []}
+
+
+def heap_constrained(times=(0.5, 1.0, 1.5, 2.0), variants=None):
     """The table of docs/piles.md, "constrained transport keeps the heap in contact longer": the
     gravity-ramp heap (``HEAP_RAMP_VARIANT``, drag on, 48 x 16, to 2 s) with and without
-    ``numerics.distortion = "constrained"`` (about 1 minute on 2 cores)."""
+    ``numerics.distortion = "constrained"`` (about 1 minute on 2 cores); ``variants``: label ->
+    overrides (default ``HEAP_CONSTRAINED_VARIANTS``), one column entry each, in order."""
     from hertzflow.analysis import repose
 
     case, variant = _heap_ramp_case()
-    runs = {label: run(case, variant + extra + ["time.end=2.0", "time.outputs=20"])
-            for label, extra in (("constrained", ['numerics.distortion="constrained"']), ("plain", []))}
+    variants = HEAP_CONSTRAINED_VARIANTS if variants is None else variants
+    runs = {label: run(case, variant + extra + ["time.end=2.0", "time.outputs=20"]) for label, extra in variants.items()}
+    print("(" + " / ".join(runs) + ")")
     print("| t [s] | bulk cells | rms speed [mm/s] | curl_h(A) dx, rms | largest q/p in the bulk | surface moved [m] |")
     for t in times:
         row = []
@@ -762,9 +767,8 @@ def heap_constrained(times=(0.5, 1.0, 1.5, 2.0)):
             h = repose.deposit(ds, 1, [0.0], 0.3, time=k)[1]
             row.append((int(st["bulk"].sum()), 1e3 * st["bulk_speed"], inv["curl_rms"], float(st["ratio"][st["bulk"]].max()),
                         float(np.max(np.abs(h - h0)))))
-        (a, b) = row
-        print(f"| {t} | {a[0]} / {b[0]} | {a[1]:.1f} / {b[1]:.1f} | {a[2]:.1e} / {b[2]:.1e} | {a[3]:.2f} / {b[3]:.2f} "
-              f"| {a[4]:.3f} / {b[4]:.3f} |")
+        cols = [" / ".join(fmt.format(r[c]) for r in row) for c, fmt in enumerate(("{}", "{:.1f}", "{:.1e}", "{:.2f}", "{:.3f}"))]
+        print(f"| {t} | " + " | ".join(cols) + " |")
     return runs
 
 
@@ -780,13 +784,15 @@ SLOW_LOAD_SCHEMES = {
     "first order, lateral balance": {"numerics.reconstruction": "godunov"},
     "first order, lateral balance, 264 x 32": {"numerics.reconstruction": "godunov", "grid.cells": [264, 32]},
     "first order, lateral balance, 528 x 64": {"numerics.reconstruction": "godunov", "grid.cells": [528, 64]},
+    "MUSCL-Hancock, static_bound": {"numerics.static_bound": True},
+    "MUSCL-Hancock, static_bound, 264 x 32": {"numerics.static_bound": True, "grid.cells": [264, 32]},
 }
 
 
 def slow_load(path, schemes=SLOW_LOAD_SCHEMES):
     """docs/ballast.md, "Why": the vertical stress under a slowly loaded sleeper, over that of the top
     cell, against depth (under the sleeper) and across the bed at 0.21 m depth, for the schemes of
-    ``SLOW_LOAD_SCHEMES``, with the elastic layer on a rigid base.  About 13 minutes on 2 cores."""
+    ``SLOW_LOAD_SCHEMES``, with the elastic layer on a rigid base.  About 16 minutes on 2 cores."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -820,8 +826,8 @@ def slow_load(path, schemes=SLOW_LOAD_SCHEMES):
     ax[1].set_xlabel("x [m]")
     ax[1].set_ylabel("vertical stress at 0.21 m / that of the top cell")
     ax[1].set_title("across the bed at 0.21 m depth", fontsize=9)
-    fig.suptitle("A slow (0.2 s) 1 kPa sleeper load at its peak: MUSCL-Hancock creeps into a column without shear; "
-                 "the first-order balanced faces converge to the elastic layer", fontsize=9)
+    fig.suptitle("A slow (0.2 s) 1 kPa sleeper load at its peak: MUSCL-Hancock creeps into a column without shear;\n"
+                 "first-order balanced faces and the static bound converge towards the elastic layer", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

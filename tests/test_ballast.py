@@ -379,8 +379,9 @@ def test_3d_sleeper_load_spreads_as_a_strip_between_walls(tmp_path):
                    "extrema, and the bed creeps until it carries no shear; constrained transport: 97, 89, 84 %; "
                    "first-order faces with the lateral balance (1 kPa): 95, 83, 66 %; numerics.static_bound (the "
                    "creep bounded by the cells' jump beyond the static balance): 98, 93, 88 % on 132 x 16 and 92, 81, "
-                   "67 % on 264 x 32, with constrained transport 92, 76, 68 % but a checkerboard on 264 x 32 "
-                   "(docs/ballast.md, 'Why')")
+                   "67 % on 264 x 32, with constrained transport 92, 76, 68 % but broken up on 264 x 32; the "
+                   "first-order balanced faces on 528 x 64 give 83, 71, 59 %, within 15 % of the layer: the model "
+                   "passes, the scheme on this grid does not (docs/ballast.md, 'Why')")
 def test_slow_sleeper_load_spreads_as_an_elastic_layer(tmp_path):
     """One sleeper, loaded by a slow half-sine (0.2 s, 20 times the layer's first vertical period): at the
     load's peak the bed is in static equilibrium, and the vertical stress under the sleeper must fall

@@ -136,10 +136,11 @@ def _slow_load(**over):
 
 def test_static_bound_spreads_a_slow_load_where_minmod_carries_it_down_as_a_column():
     """A slow (0.2 s) 1 kPa sleeper load at its peak on 48 x 16 cells (2.4 x 0.4 m, the sleeper in the
-    middle): plain MUSCL-Hancock carries 0.93 of the top cell's stress down to the subgrade (a column);
-    with the bound 0.81 reaches 0.34 m (the elastic layer on a rigid base: 0.52; first-order balanced
-    faces: 0.66).  The layer starts at rest and stays there to round-off until the load, the run stays
-    mirror-symmetric about the sleeper, and the stress falls with depth."""
+    middle), the vertical stress under the sleeper over the top cell's: plain MUSCL-Hancock carries
+    0.95 and 0.94 of it to 0.21 and 0.34 m (a column); with the bound 0.87 and 0.81 (the elastic layer
+    on a rigid base: 0.67 and 0.52; first-order balanced faces on 132 x 16: 0.83 and 0.66).  The layer
+    starts at rest and stays there to round-off until the load, the run stays mirror-symmetric about
+    the sleeper, and the stress falls with depth."""
     plain = _slow_load()[1]
     ds, column, sv = _slow_load(**{"numerics.static_bound": True})
     depth = 0.4 - ds.y.values
@@ -174,3 +175,12 @@ def test_static_bound_is_not_for_one_dimension():
     c["numerics"] = {"flux": "acoustic", "static_bound": True}
     with pytest.raises(CaseError, match="numerics.static_bound = true: .*2 or 3 grid axes"):
         load_case(c)
+
+
+def test_static_bound_runs_in_one_pass():
+    """Strips would cut the bound's stress gradients at their edges: with the bound the step takes the
+    grid in one pass, whatever ``numerics.strip_cells`` says."""
+    plain = step.Scheme(reconstruction="muscl-hancock", flux="acoustic", strip_cells=4096)
+    assert step.strip_rows(plain, (256, 64)) > 0
+    bounded = step.Scheme(reconstruction="muscl-hancock", flux="acoustic", strip_cells=4096, static_bound=True)
+    assert step.strip_rows(bounded, (256, 64)) == 0

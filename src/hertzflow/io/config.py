@@ -164,7 +164,8 @@ class NumericsConfig(_Strict):
         description="granular model, MUSCL-Hancock with flux = 'acoustic' (2D/3D): the traction jump that "
         "drives the face velocity is bounded by the jump of the cell tractions beyond the static balance, "
         "t_k+1 - t_k + dx_a (sum_{b != a} d sigma_ib/dx_b + rho g_i), so that a bed at rest in equilibrium "
-        "does not creep where the limiter clips the stress's extrema (docs/ballast.md)",
+        "does not creep where the limiter clips the stress's extrema (docs/ballast.md); computed in one pass "
+        "(no strips)",
     )
     surface_distortion: Literal["donor", "contact"] = Field(
         "donor",
@@ -198,7 +199,7 @@ class NumericsConfig(_Strict):
         "16 rows) along x, so that its intermediates stay in cache (same results); unset: 32768 where that "
         "was measured to pay (the compaction equations in 2D, 2D Euler at 512^2 1.25-1.5x faster, and in 1D "
         "in float64, 1.35x at 10^6 cells), else one pass (the granular model and 3D ran 8-30 % slower in "
-        "strips); never with gravity along x or numerics.positivity; 0: one pass",
+        "strips); never with gravity along x, numerics.positivity or numerics.static_bound; 0: one pass",
     )
 
 

@@ -121,12 +121,13 @@ def strip_rows(scheme, shape):
 
     Strips need the first axis free of anything non-local along it: no gravity along it (no
     hydrostatic reconstruction or mirrored wall gravity there) and no positivity limiting
-    (its fallback spreads over the whole grid); ``assemble.build_scheme`` sets
+    (its fallback spreads over the whole grid), no static bound (its stress gradients reach past
+    the strip's slopes); ``assemble.build_scheme`` sets
     ``strip_cells = 0`` otherwise.  Measured on 512^2, 2D Euler: one pass 7.2 M
     cell-updates/s, strips of 32k cells 13.0; 1D Hertz at 10^6 cells, float64: 22 and 30
     (docs/performance.md).  In 1D a row is one cell.
     """
-    if scheme.strip_cells <= 0 or scheme.positivity:
+    if scheme.strip_cells <= 0 or scheme.positivity or scheme.static_bound:  # (its stencil is wider)
         return 0
     per_row = 1
     for n in shape[1:]:
@@ -178,7 +179,9 @@ def _face_divergence(eq, numflux, minus, plus, dx, centre=None, bounds=None):
 
     ``centre`` (conserved cell states on R at the half step): constrained transport of the
     distortion (``constrained_transport``); the faces along each axis are then also computed on
-    the ghost layer of R across it, whose values the nodes on the boundary need."""
+    the ghost layer of R across it, whose values the nodes on the boundary need.  ``bounds``
+    (``numerics.static_bound``, from ``_static_bounds``): per axis, the bound of the acoustic
+    flux's traction jump on the interior faces."""
     dim = eq.dim
     keep = 0 if centre is not None else 1
     fluxes = []
