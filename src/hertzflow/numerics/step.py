@@ -377,17 +377,23 @@ def _lateral_terms(eq, w, dx, kinds):
                 c = jax.lax.dynamic_update_slice_in_dim(c, one, n - ng - 2, axis=b)
             deriv[b, i] = sl(c, ng - 1, n - ng - 1, axis=b)  # the interior along b
 
-    def cells(x, a, skip=()):  # along a: padded ng-1 .. n-ng; the interior along the others
-        for e in range(dim):
-            if e not in skip:
-                x = sl(x, ng - 1, n_pad[e] - ng + 1, axis=e) if e == a else sl(x, ng, n_pad[e] - ng, axis=e)
-        return x
-
     out = []
     for a in range(dim):
-        X = [sum(cells(deriv[b, i], a, skip=(b,)) for b in range(dim) if b != a) for i in range(dim)]
-        out.append((X, [cells(sig[i][a], a) for i in range(dim)]))
+        X = [sum(_face_cells(deriv[b, i], a, n_pad, skip=(b,)) for b in range(dim) if b != a) for i in range(dim)]
+        out.append((X, [_face_cells(sig[i][a], a, n_pad) for i in range(dim)]))
     return out
+
+
+def _face_cells(x, a, n_pad, skip=(), first=0):
+    """The cells of the faces along ``a`` from a padded array ``x`` (spatial axes from ``first`` on):
+    padded ``ng-1 .. n-ng`` along ``a`` (one ghost layer each side), the interior along the other
+    axes but those in ``skip``."""
+    ng = GHOSTS
+    for e in range(len(n_pad)):
+        if e not in skip:
+            lo, hi = (ng - 1, n_pad[e] - ng + 1) if e == a else (ng, n_pad[e] - ng)
+            x = jax.lax.slice_in_dim(x, lo, hi, axis=e + first)
+    return x
 
 
 def _static_bounds(eq, w, dx, kinds):
@@ -396,15 +402,11 @@ def _static_bounds(eq, w, dx, kinds):
     gradients and the weight balance at rest, ``t_i,k+1 - t_i,k + dx_a (mean of sum_{b != a}
     d sigma_ib/dx_b + rho_f g_i)``: zero in a discrete static equilibrium; ``on``: faces between two
     cells in contact that are not on the boundary."""
-    dim, ng = eq.dim, GHOSTS
-    n_pad = w.shape[1:]
+    dim = eq.dim
     sl = jax.lax.slice_in_dim
     out = []
     for a, (X, t) in enumerate(_lateral_terms(eq, w, dx, kinds)):
-        q = w
-        for e in range(dim):
-            q = sl(q, ng - 1, n_pad[e] - ng + 1, axis=e + 1) if e == a else sl(q, ng, n_pad[e] - ng, axis=e + 1)
-        q = eq.to_conserved(q)
+        q = eq.to_conserved(_face_cells(w, a, w.shape[1:], first=1))
         n_f = q.shape[a + 1] - 1
         pair = lambda x, k: sl(x, k, n_f + k, axis=a)  # noqa: E731 (the cells below / above each face)
         contact = eq.in_contact(q)
