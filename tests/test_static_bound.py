@@ -141,7 +141,7 @@ def test_static_bound_spreads_a_slow_load_where_minmod_carries_it_down_as_a_colu
     on a rigid base: 0.67 and 0.52; first-order balanced faces on 132 x 16: 0.83 and 0.66).  The layer
     starts at rest and stays there to round-off until the load, the run stays mirror-symmetric about
     the sleeper, and the stress falls with depth."""
-    plain = _slow_load()[1]
+    plain = _slow_load(**{"time.outputs": 1})[1]
     ds, column, sv = _slow_load(**{"numerics.static_bound": True})
     depth = 0.4 - ds.y.values
     at = lambda z: float(np.interp(z, depth[::-1], column[::-1]))  # noqa: E731
