@@ -386,15 +386,32 @@ def test_slow_sleeper_load_spreads_as_an_elastic_layer(tmp_path):
     """One sleeper, loaded by a slow half-sine (0.2 s, 20 times the layer's first vertical period): at the
     load's peak the bed is in static equilibrium, and the vertical stress under the sleeper must fall
     with depth as in the elastic layer on a rigid base, to within 15 % (52 % of the load at 0.34 m)."""
+    sv, layer = _slow_sleeper_stress(tmp_path)
+    np.testing.assert_allclose(sv, layer, rtol=0.15)
+
+
+def _slow_sleeper_stress(tmp_path, over=None):
+    """The vertical stress under the sleeper at the peak of a slow (0.2 s) half-sine on the 2D case
+    (132 x 16 cells unless ``over`` says otherwise), and the elastic layer's at the probes' depths."""
     from hertzflow.simulation import run
 
     dur = 0.2
     ds = run(EXAMPLES / "ballast_track_2d.toml",
              {"grid.cells": [132, 16], "time.end": 0.005 + dur / 2, "time.outputs": 1, "boundary.y_upper.first": 1.2,
-              "boundary.y_upper.number": 1, "boundary.y_upper.duration": dur, "boundary.y_upper.count": 1},
+              "boundary.y_upper.number": 1, "boundary.y_upper.duration": dur, "boundary.y_upper.count": 1,
+              **(over or {})},
              output=tmp_path)
     under = np.asarray(ds.attrs["probe_sleeper"]) == 0
     depth = np.asarray(ds.attrs["probe_depth"])[under]
     sv = -ds.probe_stress_yy.values[-1][under]  # at the load's peak
-    layer = track.layer_strip_stress(depth, WIDTH, DEPTH, 0.3, LOAD)[0]
+    return sv, track.layer_strip_stress(depth, WIDTH, DEPTH, 0.3, LOAD)[0]
+
+
+@pytest.mark.slow
+def test_first_order_balanced_faces_on_a_fine_grid_spread_a_slow_load_as_an_elastic_layer(tmp_path):
+    """The model meets the claim of the test above where its scheme does not: with the first-order
+    balanced acoustic faces (``reconstruction = "godunov"``, ``lateral_balance``) on 528 x 64 cells
+    (about 9 minutes here) the vertical stress is 0.96, 1.06 and 1.13 times the elastic layer's at
+    0.11, 0.21 and 0.34 m (on 132 x 16: 1.05, 1.23, 1.36; docs/ballast.md, "Why")."""
+    sv, layer = _slow_sleeper_stress(tmp_path, {"numerics.reconstruction": "godunov", "grid.cells": [528, 64]})
     np.testing.assert_allclose(sv, layer, rtol=0.15)
