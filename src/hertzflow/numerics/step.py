@@ -189,11 +189,8 @@ def _face_divergence(eq, numflux, minus, plus, dx, centre=None, bounds=None):
         m = _crop(minus[a], dim, a, keep, keep)
         p = _crop(plus[a], dim, a, keep, keep)
         n_r = m.shape[a + 1]  # = n + 2
-        if bounds is None:
-            fluxes.append(numflux(eq, _sl(p, a, 0, n_r - 1), _sl(m, a, 1, n_r), a))  # n + 1 faces
-        else:
-            fluxes.append(numflux(eq, _sl(p, a, 0, n_r - 1), _sl(m, a, 1, n_r), a,
-                                  bound=_widen(bounds[a], dim, a) if keep == 0 else bounds[a]))
+        extra = {} if bounds is None else {"bound": _widen(bounds[a], dim, a) if keep == 0 else bounds[a]}
+        fluxes.append(numflux(eq, _sl(p, a, 0, n_r - 1), _sl(m, a, 1, n_r), a, **extra))  # n + 1 faces
     if centre is not None:
         # held in memory: each node value reads faces of every axis, and XLA would recompute the fluxes
         fluxes = constrained_transport(eq, materialize(fluxes), centre)
@@ -402,17 +399,17 @@ def _static_bounds(eq, w, dx, kinds):
     gradients and the weight balance at rest, ``t_i,k+1 - t_i,k + dx_a (mean of sum_{b != a}
     d sigma_ib/dx_b + rho_f g_i)``: zero in a discrete static equilibrium; ``on``: faces between two
     cells in contact that are not on the boundary."""
-    dim = eq.dim
+    dim, n_pad = eq.dim, w.shape[1:]
     sl = jax.lax.slice_in_dim
+    contact_pad = eq.in_contact(w)  # primitive states: w[0] is the density
     out = []
     for a, (X, t) in enumerate(_lateral_terms(eq, w, dx, kinds)):
-        q = eq.to_conserved(_face_cells(w, a, w.shape[1:], first=1))
-        n_f = q.shape[a + 1] - 1
+        contact, rho = _face_cells(contact_pad, a, n_pad), _face_cells(w[0], a, n_pad)
+        n_f = rho.shape[a] - 1
         pair = lambda x, k: sl(x, k, n_f + k, axis=a)  # noqa: E731 (the cells below / above each face)
-        contact = eq.in_contact(q)
         inner = (jnp.arange(n_f) > 0) & (jnp.arange(n_f) < n_f - 1)
         on = pair(contact, 0) & pair(contact, 1) & inner.reshape([-1 if b == a else 1 for b in range(dim)])
-        rho_f = 0.5 * (pair(q[0], 0) + pair(q[0], 1))
+        rho_f = 0.5 * (pair(rho, 0) + pair(rho, 1))
         J = [pair(t[i], 1) - pair(t[i], 0) + dx[a] * (0.5 * (pair(X[i], 0) + pair(X[i], 1)) + rho_f * eq.gravity[i])
              for i in range(dim)]
         out.append((J, on))
