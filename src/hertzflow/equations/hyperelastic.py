@@ -327,7 +327,7 @@ class Hyperelastic:
                 out.append(Au if j == axis else zero)
         return _pack(q, out)
 
-    def acoustic_flux(self, ql, qr, axis: int, balance=None, bound=None):
+    def acoustic_flux(self, ql, qr, axis: int, balance=None, bound=None, surface=None):
         """Godunov-type flux from the acoustic (traction-velocity) Riemann problem of each face.
 
         Impedances ``Z_k = rho_k (max(c_L, c_R) + |u_nR - u_nL|)`` (``c``: each side's fastest
@@ -369,6 +369,17 @@ class Hyperelastic:
         a discrete equilibrium ``J = 0`` and the faces do not creep, where minmod's clipped extrema
         would make them (docs/ballast.md, "Why"); in a wave the cells' momentum residual makes ``J``
         the larger, and the flux hardly changes.  ``t*`` keeps the reconstructed tractions.
+
+        ``surface``: ``(lower, upper)``, whether the first / last face along ``axis`` is a loaded boundary
+        (a ``pressure`` or ``sleepers`` face, whose ghost is the load or the vacuum above a free
+        surface).  Such a face is the grains' surface fixed at the grid face, for small displacements:
+        what crosses it is the edge cell's (its face state is the donor of mass, momentum and
+        distortion whichever way ``u*`` points).  With the upwind donor a surface that sinks draws in
+        the vacuum ghost (or the load's ghost), and one that rises loses its grains for good, so the
+        edge cell's density follows the surface's displacement ``eta`` as ``eta/dx`` instead of the
+        strain: measured under a 10 Pa sleeper pulse on the ballast bed, the surface cells beside the
+        sleeper lost 10 Pa of compression and the bed carried twice the load, the more so on finer
+        grids (docs/ballast.md, "Small loads").
         """
         d = self.dim
 
@@ -405,6 +416,13 @@ class Hyperelastic:
             ts = [ts[i] if balance[i] is None else ts[i] + 0.5 * balance[i] for i in range(d)]
         un = us[axis]
         left = un > 0.0
+        lower = upper = None
+        if surface is not None and any(surface):  # a loaded boundary face: the interior is the donor
+            n_f = un.shape[axis]
+            at = lambda k: (jnp.arange(n_f) == k).reshape([-1 if b == axis else 1 for b in range(d)])  # noqa: E731
+            no = jnp.zeros((), bool)
+            lower, upper = (at(0) if surface[0] else no), (at(n_f - 1) if surface[1] else no)
+            left = (left | upper) & ~lower
 
         def donor(a, b):
             return jnp.where(left, a, b)
@@ -421,6 +439,8 @@ class Hyperelastic:
         if self.surface_distortion == "contact":  # the free surface's distortion is that of its grains
             cl, cr = self.in_contact(ql), self.in_contact(qr)
             first = jnp.where(cl & ~cr, 1.0, jnp.where(cr & ~cl, 0.0, first))
+        if lower is not None:
+            first = jnp.where(upper, 1.0, jnp.where(lower, 0.0, first))
         for i in range(d):
             # selected, not weighted, where one side is the donor: 0 * A of the other side is not 0 if
             # that A is not finite

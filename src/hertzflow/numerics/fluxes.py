@@ -59,7 +59,8 @@ def hll(eq, ql, qr, axis):
 
 
 @register_flux("acoustic")
-def acoustic(eq, ql, qr, axis, balance=None, bound=None):
+def acoustic(eq, ql, qr, axis, balance=None, bound=None, surface=None):
     """The acoustic (traction-velocity) Godunov flux of the granular model (``Hyperelastic.acoustic_flux``);
-    ``balance``: the equilibrium traction jump across each face (well-balanced first-order faces)."""
-    return eq.acoustic_flux(ql, qr, axis, balance, bound)
+    ``balance``: the equilibrium traction jump across each face (well-balanced first-order faces);
+    ``surface``: whether the first / last face along ``axis`` is a loaded boundary (interior donor)."""
+    return eq.acoustic_flux(ql, qr, axis, balance, bound, surface)

@@ -111,7 +111,7 @@ def flux_divergence(scheme, eq, faces, q, t, dt, dx):
     w = pad(eq, faces, eq.to_primitive(q), t, GHOSTS)
     kinds = face_kinds(faces)
     rows = strip_rows(scheme, q.shape[1:])
-    if rows:
+    if rows and not any(_surfaces(scheme, kinds)[0]):  # strip edges would take the loaded faces' place
         return _strips(scheme, eq, w, q, dt, dx, kinds, rows)
     return _divergence(scheme, eq, w, dt, dx, q=q, kinds=kinds)
 
@@ -174,14 +174,15 @@ def flux_divergence_padded(scheme, eq, qp, dt, dx):
     return _divergence(scheme, eq, eq.to_primitive(qp), dt, dx)
 
 
-def _face_divergence(eq, numflux, minus, plus, dx, centre=None, bounds=None):
+def _face_divergence(eq, numflux, minus, plus, dx, centre=None, bounds=None, surfaces=None):
     """``-sum_a dF_a/dx_a`` over the interior from evolved face states on region R.
 
     ``centre`` (conserved cell states on R at the half step): constrained transport of the
     distortion (``constrained_transport``); the faces along each axis are then also computed on
     the ghost layer of R across it, whose values the nodes on the boundary need.  ``bounds``
     (``numerics.static_bound``, from ``_static_bounds``): per axis, the bound of the acoustic
-    flux's traction jump on the interior faces."""
+    flux's traction jump on the interior faces.  ``surfaces`` (acoustic flux, from ``_surfaces``): per
+    axis, whether its lower / upper boundary faces are loaded boundaries."""
     dim = eq.dim
     keep = 0 if centre is not None else 1
     fluxes = []
@@ -190,6 +191,8 @@ def _face_divergence(eq, numflux, minus, plus, dx, centre=None, bounds=None):
         p = _crop(plus[a], dim, a, keep, keep)
         n_r = m.shape[a + 1]  # = n + 2
         extra = {} if bounds is None else {"bound": _widen(bounds[a], dim, a) if keep == 0 else bounds[a]}
+        if surfaces is not None and any(surfaces[a]):
+            extra["surface"] = surfaces[a]
         fluxes.append(numflux(eq, _sl(p, a, 0, n_r - 1), _sl(m, a, 1, n_r), a, **extra))  # n + 1 faces
     if centre is not None:
         # held in memory: each node value reads faces of every axis, and XLA would recompute the fluxes
@@ -269,6 +272,7 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
         kinds = kinds or ((None, None),) * dim
         rhs = 0.0
         lateral = _lateral_terms(eq, w, dx, kinds) if (balanced and scheme.lateral_balance) else None
+        surfaces = _surfaces(scheme, kinds)
         for a in range(dim):
             wa = _crop(w, dim, a, ng, ng)
             qa = eq.to_conserved(_sl(wa, a, ng - 1, n_pad[a] - ng + 1))
@@ -281,10 +285,10 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
                 if lateral is not None and a == balanced[0]:
                     carry += tuple(i for i in range(dim) if i not in balanced)
                 f, extra = _balanced_faces(eq, numflux, ql, qr, a, dx[a], kinds[a],
-                                           None if lateral is None else lateral[a], carry)
+                                           None if lateral is None else lateral[a], carry, surfaces[a])
                 rhs = rhs + extra
             else:
-                f = numflux(eq, ql, qr, a)
+                f = numflux(eq, ql, qr, a, **({"surface": surfaces[a]} if any(surfaces[a]) else {}))
             rhs = rhs - (_sl(f, a, 1, f.shape[a + 1]) - _sl(f, a, 0, f.shape[a + 1] - 1)) / dx[a]
         return rhs, eq.to_conserved(_crop(w, dim, -1, ng, ng)) if eq.gravity_on else None
 
@@ -329,14 +333,14 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
             q = eq.to_conserved(_crop(w, dim, -1, ng, ng))
         return _positivity.divergence(
             eq, q, wc, minus, plus, pred, dt, dx,
-            lambda m, p: _face_divergence(eq, numflux, m, p, dx), kinds,
+            lambda m, p: _face_divergence(eq, numflux, m, p, dx, surfaces=_surfaces(scheme, kinds)), kinds,
             source=lambda qi: gravity_source(scheme, eq, qi, kinds, dx),
         )
     centre = eq.to_conserved(wc) + pred if scheme.constrained else None
     # held in memory: each face's flux components read them (XLA would recompute the cell stresses)
     bounds = materialize(_static_bounds(eq, w, dx, kinds)) if scheme.static_bound else None
     rhs = _face_divergence(eq, numflux, [m + pred for m in minus], [p + pred for p in plus], dx, centre=centre,
-                           bounds=bounds)
+                           bounds=bounds, surfaces=_surfaces(scheme, kinds))
     q_half = None
     if eq.gravity_on:
         q_half = eq.to_conserved(wc) + pred
@@ -347,6 +351,15 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
 
 #: boundaries whose ghost cells mirror the interior (normal velocity reversed)
 MIRRORING = _wb.MIRRORING
+#: loaded boundaries (an imposed pressure, sleepers): their ghosts are the load or the vacuum above the surface
+LOADED = _wb.LOADED
+
+
+def _surfaces(scheme, kinds):
+    """Per axis, ``(lower, upper)``: whether that boundary face is loaded, and so (acoustic flux) the
+    grains' surface fixed at the face, whose donor is the edge cell (``Hyperelastic.acoustic_flux``)."""
+    on = scheme.flux == "acoustic"
+    return tuple((on and lo in LOADED, on and hi in LOADED) for lo, hi in kinds)
 
 
 def _lateral_terms(eq, w, dx, kinds):
@@ -423,7 +436,7 @@ def _widen(bound, dim, a):
     return [jnp.pad(j, width) for j in J], jnp.pad(on, width)
 
 
-def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral, carry):
+def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral, carry, surface=(False, False)):
     """Well-balanced first-order faces along gravity axis ``a`` (acoustic flux, ``numerics.well_balanced``).
 
     Cell centres are ``h`` apart, so a column at rest has the traction jump ``J = -rho_f g_a h``
@@ -444,16 +457,27 @@ def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral, carry):
     first-order rate (docs/piles.md).  ``carry``: the weight components these faces carry (their own
     normal one; with ``lateral``, on the first gravity axis, the components along axes without gravity
     balance too), and a no-slip wall also carries the tangential half cell.
+
+    ``surface``: whether the lower / upper boundary face is loaded (``_surfaces``).  Its ghost is the
+    load (or the vacuum) at the face itself, so the static jump there is the edge cell's half cell,
+    ``-rho g_a h / 2``, where that cell is in contact, the face's traction is the ghost side's
+    one-sided one (``t*_R = t*_L + J``: the load, or zero), and the face carries the edge cell's weight
+    ``rho g``.  Measured, with a full cell of the mean density there: any load on the ballast bed, down
+    to 1 mPa, pressed it with about 80 Pa.
     """
     g = eq.gravity[a]
     n_f = ql.shape[a + 1]
     at = lambda k: (jnp.arange(n_f) == k).reshape([-1 if b == a else 1 for b in range(ql.ndim - 1)])  # noqa: E731
     lower, upper = (k in MIRRORING for k in kinds)
     wall = (at(0) & lower) | (at(n_f - 1) & upper)
-    contact = eq.in_contact(ql) | eq.in_contact(qr)
+    edge = (at(0) & surface[0]) | (at(n_f - 1) & surface[1])  # loaded boundary faces
+    rho_cell = jnp.where(at(0), qr[0], ql[0])  # the interior cell of a boundary face
+    inner = jnp.where(at(0), eq.in_contact(qr), eq.in_contact(ql))
+    contact = jnp.where(edge, inner, eq.in_contact(ql) | eq.in_contact(qr))
     applied = contact & ~wall
-    rho_f = 0.5 * (ql[0] + qr[0])
-    jump = jnp.where(applied, -rho_f * g * h, 0.0)
+    rho_f = jnp.where(edge, rho_cell, 0.5 * (ql[0] + qr[0]))
+    hf = jnp.where(edge, 0.5 * h, h)  # the distance from the cell centre to the next state
+    jump = jnp.where(applied, -rho_f * g * hf, 0.0)
     if lateral is None:  # the normal component's weight only
         balance = tuple(jump if i == a else None for i in range(eq.dim))
     else:  # numerics.lateral_balance: the whole static balance, -h (sum_{b != a} d sigma_ib/dx_b + rho g_i)
@@ -461,18 +485,23 @@ def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral, carry):
         pair = lambda x, k: jax.lax.slice_in_dim(x, k, n_f + k, axis=a)  # noqa: E731 (the cells below / above)
         balance = []
         for i in range(eq.dim):
-            weight = -h * rho_f * eq.gravity[i]
+            weight = -hf * rho_f * eq.gravity[i]
             rest = pair(t[i], 1) - pair(t[i], 0) - weight  # the jump beyond the weight's
-            lat = -0.5 * h * (pair(X[i], 0) + pair(X[i], 1))
+            x_in = jnp.where(at(0), pair(X[i], 1), pair(X[i], 0))  # the interior cell's, at a loaded face
+            lat = jnp.where(edge, -hf * x_in, -0.5 * h * (pair(X[i], 0) + pair(X[i], 1)))
             # it takes away at most the whole jump and never reverses it (minmod): measured, without
             # this bound the stress-free heap of docs/piles.md fails at 0.06 s under the gravity ramp
             lat = LIMITERS["minmod"](lat, rest)
             balance.append(jnp.where(applied, weight + lat, 0.0))
         balance = tuple(balance)
-    f = numflux(eq, ql, qr, a, balance=balance)
+    f = numflux(eq, ql, qr, a, balance=balance, **({"surface": surface} if any(surface) else {}))
+    if any(surface):  # the loaded face's traction is the ghost side's: t*_R = t* + J/2 (upper), t*_L = t* - J/2
+        side = jnp.where(at(0), 0.5, -0.5)
+        for i in range(eq.dim):
+            if balance[i] is not None:
+                f = f.at[1 + i].add(jnp.where(edge, side * balance[i], 0.0))
     if not carry:  # no weight along a: these faces carry none
         return f, 0.0
-    rho_cell = jnp.where(at(0), qr[0], ql[0])
     cells = lambda x, k: jax.lax.slice_in_dim(x, k, n_f - 1 + k, axis=a)  # noqa: E731 (face k below/above)
     rho = cells(qr[0], 0)  # the interior cells along a
     lo_on, hi_on = cells(applied, 0), cells(applied, 1)

@@ -49,10 +49,16 @@ from ..materials import thermo
 
 #: boundaries whose ghost cells mirror the interior (the potential is reflected there)
 MIRRORING = ("wall", "velocity", "noslip", "friction")
+#: boundaries whose ghost cells stand for an imposed load at the face: they sit at the face's potential,
+#: so that a ghost in contact is not reconstructed as grains under the weight of half a ghost cell
+LOADED = ("pressure", "sleepers")
 
 
 def _positions(n_interior, n_pad, ng, kinds):
-    """Cell centres and faces along one axis in units of dx (interior from 0 to n), reflected at mirroring faces."""
+    """Cell centres and faces along one axis in units of dx (interior from 0 to n), reflected at mirroring faces
+    and held at a loaded face (its ghosts are the load, not grains: measured, with ghosts continuing the
+    potential a sleeper's loaded ghost, in contact, had the weight of half a ghost cell at its face,
+    ``rho g dx/4``, and any load, however small, pressed the ballast bed with about 100 Pa)."""
     j = np.arange(n_pad, dtype=float)
     xc = j - ng + 0.5
     lo, hi = xc - 0.5, xc + 0.5
@@ -64,6 +70,10 @@ def _positions(n_interior, n_pad, ng, kinds):
             x = np.where(x < 0.0, -x, x)
         if upper in MIRRORING:
             x = np.where(x > L, 2.0 * L - x, x)
+        if lower in LOADED:
+            x = np.maximum(x, 0.0)
+        if upper in LOADED:
+            x = np.minimum(x, L)
         return x
 
     return reflect(xc), reflect(lo), reflect(hi)
