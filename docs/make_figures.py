@@ -61,6 +61,7 @@ def main():
     heaps_first_order(FIG / "heaps_first_order.png")
     ballast_tracks(FIG / "ballast_vertical_stress.png")
     slow_load(FIG / "ballast_slow_load.png")
+    small_load(FIG / "ballast_small_load.png")
     deposits()
 
 
@@ -699,8 +700,10 @@ def heaps_first_order(path, runs=None):
 
 #: the ballast bed before 2026-12-18: no classical shear term (shear modulus 13 p), Rusanov, loose grains
 #: keeping their distortion
+#: (to 0.125 s, past the first pulse of sleeper 6: since the loaded ghosts sit at the face's potential,
+#: 2026-12-18, this bed's rattling surface stops non-physically at 0.128 s, beside sleeper 1)
 BALLAST_BEFORE = ["material.shear_modulus=0", 'numerics.flux="rusanov"', 'numerics.surface_distortion="donor"',
-                  "relaxation.loose_grains=false"]
+                  "relaxation.loose_grains=false", "time.end=0.125", "time.outputs=25"]
 #: the small 3D piece of docs/ballast.md: 2 m x 0.4 m x 0.6 m, two sleepers 0.4 m long, 5 cm cells, 15 ms
 BALLAST_3D_SMALL = {"grid.upper": [2.0, 0.4, 0.6], "grid.cells": [40, 8, 12], "time.end": 0.015, "time.outputs": 3,
                     "boundary.y_upper.number": 2, "boundary.y_upper.extent": [0.1, 0.5], "boundary.y_upper.start": 0.0,
@@ -828,6 +831,62 @@ def slow_load(path, schemes=SLOW_LOAD_SCHEMES):
     ax[1].set_title("across the bed at 0.21 m depth", fontsize=9)
     fig.suptitle("A slow (0.2 s) 1 kPa sleeper load at its peak: MUSCL-Hancock creeps into a column without shear;\n"
                  "first-order balanced faces and the static bound converge towards the elastic layer", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+#: docs/ballast.md, "Small loads": one sleeper at x = 1.2 m under the case's 10 ms half-sine scaled down to
+#: 10 Pa, against the linear elastodynamics of the bed (``analysis.elastodynamics``)
+SMALL_LOAD = {"time.end": 0.025, "time.outputs": 1, "boundary.y_upper.first": 1.2, "boundary.y_upper.number": 1,
+              "boundary.y_upper.duration": 0.01, "boundary.y_upper.count": 1, "boundary.y_upper.amplitude": 10.0}
+SMALL_LOAD_SCHEMES = {
+    "MUSCL-Hancock, 132 x 16 (the test's grid)": {"grid.cells": [132, 16]},
+    "MUSCL-Hancock, 264 x 32": {"grid.cells": [264, 32]},
+    "first order, lateral balance, 264 x 32": {"grid.cells": [264, 32], "numerics.reconstruction": "godunov"},
+    "MUSCL-Hancock, static_bound, 264 x 32": {"grid.cells": [264, 32], "numerics.static_bound": True},
+}
+
+
+def small_load(path, schemes=SMALL_LOAD_SCHEMES):
+    """docs/ballast.md, "Small loads": the vertical stress at the three sensors under a 10 Pa sleeper pulse,
+    per scheme of ``SMALL_LOAD_SCHEMES``, with the linear elastodynamics of the bed (the tangent stiffness of
+    its energy, ``analysis.elastodynamics.LayerModes``).  Prints the peaks.  About 2 minutes on 2 cores."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hertzflow.analysis.elastodynamics import LayerModes, bed_profile
+    from hertzflow.simulation import Simulation
+
+    eq = Simulation.from_case(ROOT / "examples" / "ballast_track_2d.toml").eq
+    modes = LayerModes(lambda y: bed_profile(eq, y, 0.4), 6.6, 0.4)
+    load = SMALL_LOAD["boundary.y_upper.amplitude"]
+    fig, ax = plt.subplots(1, 3, figsize=(14, 4.2), sharey=True)
+    t_ref = np.linspace(0.0, SMALL_LOAD["time.end"], 501)
+    ref = -modes.pulse_stress(np.full(3, 1.2), np.array([0.2875, 0.1875, 0.0625]), t_ref, 1.2, 0.25, 0.01,
+                              load=load, start=0.005)[1]
+    for j, d in enumerate((0.1125, 0.2125, 0.3375)):
+        ax[j].plot(t_ref * 1e3, ref[j] / load, "k", lw=1.5, label="linear elastodynamics of the bed")
+        ax[j].set_title(f"{d:.2f} m under the sleeper", fontsize=9)
+        ax[j].set_xlabel("t [ms]")
+    print("small load: linear elastodynamics, peak / load at 0.11/0.21/0.34 m", np.round(ref.max(axis=1) / load, 3))
+    for k, (label, over) in enumerate(schemes.items()):
+        with tempfile.TemporaryDirectory() as tmp:
+            ds = run(ROOT / "examples" / "ballast_track_2d.toml", {**SMALL_LOAD, **over}, output=tmp)
+        under = np.flatnonzero(np.asarray(ds.attrs["probe_sleeper"]) == 0)
+        s = -(ds.probe_stress_yy.values[:, under] - ds.probe_stress_yy.values[0, under]) / load
+        r = -modes.pulse_stress(ds.probe_x.values[under], ds.probe_y.values[under], ds.probe_time.values, 1.2, 0.25,
+                                0.01, load=load, start=0.005)[1].T / load
+        for j in range(3):
+            ax[j].plot(ds.probe_time.values * 1e3, s[:, j], color=f"C{k}", lw=1, label=label)
+        print("small load:", label, "peak / load", np.round(s.max(axis=0), 3), "reference at its probes",
+              np.round(r.max(axis=0), 3))
+    ax[0].set_ylabel("vertical stress / load")
+    ax[0].legend(fontsize=7)
+    fig.suptitle("A 10 Pa, 10 ms sleeper pulse on the ballast bed (x = 1.2 m) against the linear "
+                 "elastodynamics of its tangent stiffness", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -61,7 +61,7 @@ def case_dict(name):
 #: the modules with the longest runs, collected first: with pytest-xdist (one work unit per worker at a
 #: time) a long unit started last would run alone while the other workers idle
 FIRST = ("test_examples.py", "test_ballast.py", "test_piles.py", "test_numerics.py", "test_parallel.py",
-         "test_boundaries.py", "test_hyperelastic.py", "test_static_bound.py")
+         "test_boundaries.py", "test_hyperelastic.py", "test_static_bound.py", "test_elastodynamics.py")
 #: modules whose tests share nothing (no module fixture, no compiled step): each test is its own work unit
 SPREAD = ("test_examples.py", "test_parallel.py", "test_static_bound.py")
 

@@ -110,10 +110,12 @@ def test_vertical_stress_spreads_with_depth(track_run):
     np.testing.assert_allclose(rest, np.asarray(ds.attrs["rest_pressure"]), rtol=1e-6)  # isotropic at rest
 
 
-@pytest.mark.xfail(strict=True, reason="measured: the mean stress peaks at 52.3, 47.5, 49.2 kPa under sleeper 2 "
-                   "(the linear elastic layer on a rigid base, Poisson 0.3: 47.6, 33.6, 30.8): it rises again "
-                   "at the deepest sensor, where the horizontal stress grows next to the rigid subgrade "
-                   "(docs/ballast.md)")
+@pytest.mark.xfail(strict=True, reason="measured: the mean stress peaks at 50.4, 45.5, 48.4 kPa under sleeper 2 "
+                   "(the static elastic layer on a rigid base, Poisson 0.3: 47.6, 33.6, 30.8): it rises again "
+                   "at the deepest sensor, where the horizontal stress grows next to the rigid subgrade. So does "
+                   "the linear elastodynamics of the same bed under the same 10 ms pulse (0.50, 0.40, 0.41 of the "
+                   "load, tests/test_elastodynamics.py), which the model follows at 10 Pa: for this bed and pulse "
+                   "the claim is not the physics' (docs/ballast.md, 'Small loads')")
 def test_peak_pressure_decreases_with_depth(track_run):
     ds, _ = track_run
     peak = np.asarray(ds.attrs["peak_pressure"])
@@ -354,7 +356,7 @@ def test_3d_sleeper_load_spreads_as_a_strip_between_walls(tmp_path):
     0.1 m from their ends, which mirror them: close to a strip with gaps): under the first pulse the
     vertical stress at 0.125, 0.225 and 0.325 m falls with depth and lies within 15 % of the strip on
     the 0.4 m layer on a rigid base (Poisson 0.2-0.45), above the lone rectangle on a half-space.
-    Measured 82.9, 68.7 and 59.1 kPa; the layer gives 83.7-84.4, 64.3-65.6, 53.1-54.4; the rectangle
+    Measured 79.1, 65.6 and 56.6 kPa; the layer gives 83.7-84.4, 64.3-65.6, 53.1-54.4; the rectangle
     78.2, 49.6, 31.5 (docs/ballast.md)."""
     from hertzflow.simulation import run
 
@@ -372,16 +374,15 @@ def test_3d_sleeper_load_spreads_as_a_strip_between_walls(tmp_path):
     assert np.all(sv > track.rectangle_load_stress(depth, WIDTH, 0.4, LOAD)), sv
 
 
-@pytest.mark.xfail(strict=True, reason="measured: under a 0.2 s half-sine the vertical stress stays at 98-103 % of "
-                   "the load at every depth (at 20 ms, 23 kPa: 98, 92, 90 %); the spreading under the case's 10 ms "
-                   "pulse is mostly dynamic (at its peak: 84, 68, 56 %, the elastic layer 87, 67, 52). The acoustic "
-                   "flux's static states need a continuous traction on every face, minmod clips the shear stress's "
-                   "extrema, and the bed creeps until it carries no shear; constrained transport: 97, 89, 84 %; "
-                   "first-order faces with the lateral balance (1 kPa): 95, 83, 66 %; numerics.static_bound (the "
-                   "creep bounded by the cells' jump beyond the static balance): 98, 93, 88 % on 132 x 16 and 92, 81, "
-                   "67 % on 264 x 32, with constrained transport 92, 76, 68 % but broken up on 264 x 32; the "
-                   "first-order balanced faces on 528 x 64 give 83, 71, 59 %, within 15 % of the layer: the model "
-                   "passes, the scheme on this grid does not (docs/ballast.md, 'Why')")
+@pytest.mark.xfail(strict=True, reason="measured (since the loaded-face fixes of docs/ballast.md, 'Small loads'): at "
+                   "the peak of a 0.2 s half-sine the vertical stress is 101, 101, 102 % of the load at 0.11, 0.21, "
+                   "0.34 m (the elastic layer: 87, 67, 52 %); the spreading under the case's 10 ms pulse is mostly "
+                   "dynamic. The acoustic flux's static states need a continuous traction on every face, minmod clips "
+                   "the shear stress's extrema, and the bed creeps until it carries no shear; numerics.static_bound: "
+                   "95, 89, 84 % on 132 x 16 and 91, 79, 67 % on 264 x 32; first-order faces with the lateral "
+                   "balance: 92, 82, 71 % on 132 x 16 and 86, 73, 61 % on 264 x 32, and on 528 x 64 within 15 % of "
+                   "the layer (the slow test below): the model passes, the scheme on this grid does not "
+                   "(docs/ballast.md, 'Why' and 'Small loads')")
 def test_slow_sleeper_load_spreads_as_an_elastic_layer(tmp_path):
     """One sleeper, loaded by a slow half-sine (0.2 s, 20 times the layer's first vertical period): at the
     load's peak the bed is in static equilibrium, and the vertical stress under the sleeper must fall

@@ -1,0 +1,231 @@
+"""Linear elastodynamics of a prestressed granular layer: the small-amplitude reference for the track.
+
+A granular bed at rest under gravity is prestressed isotropically, ``p(y)`` rising with depth, and
+its tangent stiffness follows from the energy (``tangent_moduli``: ``d sigma / d grad u`` by automatic
+differentiation of the model's own stress).  For the Hertz energy with the classical shear term the
+2D bulk modulus ``K2 = (C_xxxx + C_xxyy)/2`` grows with depth like ``p^(1/3)`` while the shear modulus
+``G`` stays ``alpha mu``: the bed is an elastic layer whose Poisson ratio changes with depth.  A load
+small against the prestress moves it by linear elastodynamics, ``rho d2u/dt2 = div(C : grad u)``,
+whose solution does not depend on the finite-volume scheme:
+
+* ``LayerModes`` solves it on the track's geometry (a 2D section, free-slip walls at ``x = 0`` and
+  ``L``, no displacement at the rigid base ``y = 0``, a traction ``-P(x) s(t)`` on the surface
+  ``y = H``).  The walls make a cosine series in ``x`` exact (``u_x = U(y) sin kx``, ``u_y = V(y) cos
+  kx``, ``k = n pi / L``); each wavenumber is a 1D problem in ``y``, solved by linear finite elements
+  with moduli and density per element, and its response to a half-sine pulse is the sum over its
+  modes of the closed-form response of an undamped oscillator (Duhamel's integral).  The static
+  response is ``K^-1 f`` per wavenumber.
+* With uniform moduli its static stresses are those of Burmister's layer
+  (:func:`hertzflow.analysis.track.layer_strip_stress`, plane strain with ``K2 = lambda + G``; tested).
+
+Geometric (initial-stress) terms are left out: they are of order ``p / G`` (1e-4 in the ballast bed).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def tangent_moduli(eq, rho):
+    """``C[..., i, j, k, l] = d sigma_ij / d H_kl`` at the isotropic rest state of density ``rho`` (the
+    distortion ``(rho/rho_0)^(1/d) I``), for a displacement gradient ``H = grad u`` (current
+    configuration: ``F -> (I + H) F``, ``A -> A (I + H)^-1``, ``rho -> rho / det(I + H)``), from the
+    model's own stress by forward-mode automatic differentiation."""
+    import jax
+    import jax.numpy as jnp
+
+    d = eq.dim
+    rho = jnp.asarray(np.atleast_1d(np.asarray(rho, float)))
+
+    def sigma(H, r):
+        A0 = jnp.eye(d) * (r / eq.reference_density) ** (1.0 / d)
+        F = jnp.eye(d) + H
+        A = A0 @ jnp.linalg.inv(F)
+        s, _ = eq.stress_from(r / jnp.linalg.det(F), tuple(tuple(A[i, j] for j in range(d)) for i in range(d)))
+        return jnp.array([[s[i][j] for j in range(d)] for i in range(d)])
+
+    C = jax.vmap(lambda r: jax.jacfwd(sigma)(jnp.zeros((d, d), rho.dtype), r))(rho)
+    return np.asarray(C)
+
+
+def bed_profile(eq, heights, thickness, gravity=9.81):
+    """``(rho, K2, G)`` at ``heights`` above the base of a layer of ``thickness`` at rest under
+    ``gravity`` (2D): the hydrostatic density ``rho(h = g (H - y))`` of the material, and the bulk and
+    shear moduli of its tangent stiffness.  Raises where the tangent is not isotropic to 1e-3 (the
+    isotropic rest state of an isotropic energy is)."""
+    import jax.numpy as jnp
+
+    if eq.dim != 2:
+        raise ValueError(f"bed_profile: a 2D equation is needed, got dim = {eq.dim}")
+    y = np.asarray(heights, float)
+    rho = np.asarray(eq.material.density_from_enthalpy(jnp.asarray(gravity * (thickness - y))))
+    C = tangent_moduli(eq, rho)
+    k2 = 0.5 * (C[:, 0, 0, 0, 0] + C[:, 0, 0, 1, 1])
+    g = 0.5 * (C[:, 0, 0, 0, 0] - C[:, 0, 0, 1, 1])
+    scale = C[:, 0, 0, 0, 0]
+    checks = [C[:, 1, 1, 1, 1] - C[:, 0, 0, 0, 0], C[:, 1, 1, 0, 0] - C[:, 0, 0, 1, 1],
+              C[:, 0, 1, 0, 1] - g, C[:, 0, 1, 1, 0] - g, C[:, 0, 0, 0, 1], C[:, 1, 1, 0, 1]]
+    worst = max(float(np.max(np.abs(c) / scale)) for c in checks)
+    if worst > 1e-3:
+        raise ValueError(f"bed_profile: the tangent stiffness is not isotropic (relative deviation {worst:.1e})")
+    return rho, k2, g
+
+
+def half_sine_response(omega, t, duration):
+    """Displacement of ``x'' + omega^2 x = sin(pi t / duration)`` on ``[0, duration]`` (0 after), from
+    rest at ``t = 0``: the pulse is ``sin(W t) H(t) + sin(W (t - T)) H(t - T)`` with ``W T = pi``, and
+    each part gives ``(sin W t - (W / omega) sin omega t) / (omega^2 - W^2)`` (at resonance its limit
+    ``(sin W t - W t cos W t) / (2 W^2)``).  ``omega`` and ``t`` broadcast."""
+    w = np.pi / float(duration)
+    omega = np.asarray(omega, float)
+
+    def part(t):
+        t = np.asarray(t, float)
+        near = np.abs(omega - w) < 1e-6 * w
+        om = np.where(near, 2.0 * w, omega)
+        r = (np.sin(w * t) - (w / om) * np.sin(om * t)) / (om * om - w * w)
+        lim = (np.sin(w * t) - w * t * np.cos(w * t)) / (2.0 * w * w)
+        return np.where(t > 0.0, np.where(near, lim, r), 0.0)
+
+    t = np.asarray(t, float)
+    return part(t) + part(t - duration)
+
+
+class LayerModes:
+    """Linear elastodynamics of a 2D layer ``0 <= x <= length``, ``0 <= y <= thickness`` (module
+    docstring): free-slip walls at ``x = 0, length``, no displacement at ``y = 0``, surface traction.
+
+    ``profile(y) -> (rho, K2, G)`` gives the density and the 2D moduli at heights ``y`` (arrays);
+    ``elements``: linear elements along ``y`` (uniform); ``modes``: the wavenumbers ``n pi / length``,
+    ``n = 0 .. modes - 1`` (800 reach ``k z = 30`` at 0.11 m below the surface: the 0.25 m strip's stresses
+    below 0.06 m change by less than 1e-8 with 1600, measured).  Stresses are those of the element midpoints,
+    interpolated linearly between them.
+    """
+
+    def __init__(self, profile, length, thickness, elements=48, modes=800):
+        self.length, self.thickness = float(length), float(thickness)
+        self.ne, self.nk = int(elements), int(modes)
+        self.h = self.thickness / self.ne
+        mid = (np.arange(self.ne) + 0.5) * self.h
+        self.rho, self.k2, self.g = (np.asarray(v, float) * np.ones(self.ne) for v in profile(mid))
+        self.k = np.arange(self.nk) * np.pi / self.length
+        self._eig = {}  # per wavenumber: its modes (computed once, on first use)
+
+    # -- the 1D problem of one wavenumber --------------------------------------------------------
+    def _assemble(self):
+        """``(S0, S1, S2, M)``: the stiffness of wavenumber ``k`` is ``S0 + k S1 + k^2 S2``, ``M`` the
+        consistent mass; unknowns ``(U_j, V_j)``, ``j = 1 .. ne`` (node 0, the base, is fixed).
+        Energy density per element: ``K2 (kU + V')^2 / 2 + G (kU - V')^2 / 2 + G (U' - kV)^2 / 2``,
+        with ``U, V`` linear and ``U', V'`` constant on each element (integrated exactly)."""
+        ne, h = self.ne, self.h
+        lin = h / 6.0 * np.array([[2.0, 1.0], [1.0, 2.0]])  # int of products of the two hat functions
+        U, V = [0, 2], [1, 3]  # an element's values (U0, V0, U1, V1)
+        dU = np.array([-1.0, 0.0, 1.0, 0.0]) / h
+        dV = np.array([0.0, -1.0, 0.0, 1.0]) / h
+        half = lambda sel: np.bincount(sel, weights=[0.5 * h] * 2, minlength=4)  # noqa: E731 (int f)
+
+        def parts(comp, d_other, sign):  # int (k f + sign g')^2 = k^2 [f f] + k [2 sign f g'] + [g' g']
+            s2 = np.zeros((4, 4))
+            s2[np.ix_(comp, comp)] = lin
+            a = half(comp)
+            return h * np.outer(d_other, d_other), sign * (np.outer(a, d_other) + np.outer(d_other, a)), s2
+
+        terms = [(self.k2, parts(U, dV, 1.0)), (self.g, parts(U, dV, -1.0)), (self.g, parts(V, dU, -1.0))]
+        me = np.zeros((4, 4))
+        me[np.ix_(U, U)] = lin
+        me[np.ix_(V, V)] = lin
+        n = 2 * (ne + 1)
+        rows = (2 * np.arange(ne)[:, None] + np.arange(4)[None, :])  # per element, its 4 global indices
+        ii = np.repeat(rows, 4, axis=1).ravel()
+        jj = np.tile(rows, (1, 4)).ravel()
+
+        def total(coef, local):
+            out = np.zeros((n, n))
+            np.add.at(out, (ii, jj), (coef[:, None, None] * local[None]).reshape(ne, 16).ravel())
+            return out[2:, 2:]  # the base node is fixed
+
+        S = [sum(total(c, p[m]) for c, p in terms) for m in range(3)]
+        return S[0], S[1], S[2], total(self.rho, me)
+
+    def _matrices(self, k):
+        """Stiffness and mass of wavenumber ``k`` and the unknowns kept (at ``k = 0``, ``u_x = U sin 0``
+        vanishes: only ``V``)."""
+        if not hasattr(self, "_parts"):
+            self._parts = self._assemble()
+        S0, S1, S2, M = self._parts
+        K = S0 + k * S1 + k * k * S2
+        if k == 0.0:
+            v = np.arange(1, K.shape[0], 2)
+            return K[np.ix_(v, v)], M[np.ix_(v, v)], v
+        return K, M, np.arange(K.shape[0])
+
+    def _modes(self, n):
+        if n not in self._eig:
+            from scipy import linalg
+
+            K, M, _ = self._matrices(self.k[n])
+            w2, phi = linalg.eigh(K, M)
+            self._eig[n] = (np.sqrt(np.maximum(w2, 0.0)), phi)
+        return self._eig[n]
+
+    # -- loads and probes ------------------------------------------------------------------------
+    def strip_coefficients(self, centre, width, load=1.0):
+        """Cosine coefficients ``p_n`` of a uniform pressure ``load`` on ``|x - centre| < width/2``."""
+        b, k, L = 0.5 * width, self.k, self.length
+        with np.errstate(divide="ignore", invalid="ignore"):
+            p = np.where(k > 0, 4.0 * load / (L * np.where(k > 0, k, 1.0)) * np.cos(k * centre) * np.sin(k * b), 0.0)
+        p[0] = 2.0 * b * load / L
+        return p
+
+    def _probe_rows(self, n, x, y):
+        """Rows mapping the unknowns of wavenumber ``n`` to ``(sigma_xx, sigma_yy, sigma_xy)`` at the
+        points ``(x, y)``: the element midpoints' stresses (where the linear elements are most
+        accurate), interpolated linearly in ``y`` between the two nearest midpoints."""
+        dofs = self._matrices(self.k[n])[2]
+        k, h = self.k[n], self.h
+        x, y = np.atleast_1d(np.asarray(x, float)), np.atleast_1d(np.asarray(y, float))
+        s = np.clip(y / h - 0.5, 0.0, self.ne - 1.0)  # position in units of midpoints
+        e0 = np.minimum(np.floor(s).astype(int), self.ne - 2)
+        full = 2 * self.ne  # unknowns (U_j, V_j), j = 1 .. ne, before dropping U at k = 0
+        rows = np.zeros((3, len(y), full))
+        for p in range(len(y)):
+            for e, w in ((e0[p], 1.0 - (s[p] - e0[p])), (e0[p] + 1, s[p] - e0[p])):
+                # element e spans nodes e and e + 1, whose unknowns are 2 (node - 1) (+1); node 0 is fixed
+                U, V, dU, dV = (np.zeros(full) for _ in range(4))
+                for node, half, slope in ((e, 0.5, -1.0 / h), (e + 1, 0.5, 1.0 / h)):
+                    if node >= 1:
+                        iu, iv = 2 * node - 2, 2 * node - 1
+                        U[iu], V[iv], dU[iu], dV[iv] = half, half, slope, slope
+                k2, g = self.k2[e], self.g[e]
+                c, sn = np.cos(k * x[p]), np.sin(k * x[p])
+                rows[0, p] += w * ((k2 + g) * k * U + (k2 - g) * dV) * c
+                rows[1, p] += w * ((k2 - g) * k * U + (k2 + g) * dV) * c
+                rows[2, p] += w * g * (dU - k * V) * sn
+        return rows[:, :, dofs]
+
+    def _force(self, n, p_n):
+        dofs = self._matrices(self.k[n])[2]
+        f = np.zeros(2 * self.ne)
+        f[-1] = -p_n  # the surface node's V: traction sigma_yy = -P
+        return f[dofs]
+
+    def static_stress(self, x, y, centre, width, load=1.0):
+        """``(sigma_xx, sigma_yy, sigma_xy)`` at points ``(x, y)`` under a static strip load."""
+        p = self.strip_coefficients(centre, width, load)
+        out = 0.0
+        for n in range(self.nk):
+            K = self._matrices(self.k[n])[0]
+            out = out + self._probe_rows(n, x, y) @ np.linalg.solve(K, self._force(n, p[n]))
+        return out
+
+    def pulse_stress(self, x, y, t, centre, width, duration, load=1.0, start=0.0):
+        """``(sigma_xx, sigma_yy, sigma_xy)`` at points ``(x, y)`` and times ``t`` (shape ``(3, points,
+        times)``) under a strip load ``load sin(pi (t - start)/duration)`` on ``[start, start +
+        duration]``, the layer at rest before."""
+        p = self.strip_coefficients(centre, width, load)
+        tau = np.asarray(t, float) - start
+        out = 0.0
+        for n in range(self.nk):
+            omega, phi = self._modes(n)
+            c = (self._probe_rows(n, x, y) @ phi) * (phi.T @ self._force(n, p[n]))  # (3, points, modes)
+            out = out + c @ half_sine_response(omega[:, None], tau[None, :], duration)
+        return out

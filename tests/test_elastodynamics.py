@@ -1,0 +1,167 @@
+"""The ballast bed under a small sleeper load against linear elastodynamics (``analysis.elastodynamics``).
+
+A 10 Pa pulse is small against the bed's prestress below its top cells (0.1-6 kPa), so the model must
+give the response of a linear elastic layer with the tangent stiffness of its own energy, whatever the
+scheme: an independent reference (a cosine series along the track, finite elements across the layer,
+modal superposition in time) that does not use the finite-volume code.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import EXAMPLES
+
+LOAD, DURATION, START = 10.0, 0.01, 0.005  # Pa, s, s: the case's pulse, scaled down 10^4 times
+SLEEPER, WIDTH, LENGTH, DEPTH = 1.2, 0.25, 6.6, 0.4
+
+
+def _uniform(nu, g=6.0e7, rho=1620.0):
+    """A homogeneous layer of plane-strain Poisson ratio ``nu``: ``K2 = lambda + G``."""
+    lam = 2.0 * g * nu / (1.0 - 2.0 * nu)
+    return lambda y: (rho * np.ones_like(y), (lam + g) * np.ones_like(y), g * np.ones_like(y))
+
+
+def test_layer_modes_give_burmisters_layer_in_the_static_limit():
+    """Uniform moduli: the static stresses under the strip are those of the layer bonded to a rigid base
+    (``track.layer_strip_stress``, an independent Airy-function solution) to 1e-3 of the load, and a slow
+    half-sine (10 s, 2500 times the layer's first period) at its peak gives the static field to 1e-3."""
+    from hertzflow.analysis import track
+    from hertzflow.analysis.elastodynamics import LayerModes
+
+    y = np.array([0.2875, 0.1875, 0.0625])
+    x = np.full(3, 3.3)
+    for nu in (0.2, 0.3, 0.45):
+        m = LayerModes(_uniform(nu), LENGTH, DEPTH)
+        sxx, syy, sxy = m.static_stress(x, y, 3.3, WIDTH)
+        v, h = track.layer_strip_stress(DEPTH - y, WIDTH, DEPTH, nu)
+        np.testing.assert_allclose(-syy, v, atol=1e-3)
+        np.testing.assert_allclose(-sxx, h, atol=1e-3)
+        np.testing.assert_allclose(sxy, 0.0, atol=1e-12)  # the centre line of a symmetric load
+    slow = m.pulse_stress(x, y, [5.0], 3.3, WIDTH, 10.0)[:, :, 0]
+    np.testing.assert_allclose(slow, np.array([sxx, syy, sxy]), atol=1e-3)
+
+
+def test_layer_modes_carry_a_wave_at_the_p_wave_speed():
+    """Uniform moduli: the front of a short pulse reaches a point 0.3 m below the strip after
+    ``0.3 / sqrt((K2 + G)/rho)``, and not before."""
+    from hertzflow.analysis.elastodynamics import LayerModes
+
+    prof = _uniform(0.3)
+    rho, k2, g = (float(v[0]) for v in prof(np.zeros(1)))
+    c = np.sqrt((k2 + g) / rho)
+    m = LayerModes(prof, LENGTH, DEPTH, elements=96)
+    t = np.linspace(0.0, 2.5e-3, 251)
+    s = -m.pulse_stress([3.3], [0.1], t, 3.3, WIDTH, 2e-4)[1, 0]
+    arrival = t[np.argmax(s > 0.05 * s.max())]
+    assert 0.85 * 0.3 / c < arrival < 1.1 * 0.3 / c, (arrival, 0.3 / c)
+
+
+def test_bed_tangent_moduli_are_the_energys():
+    """The tangent stiffness of the ballast bed at rest: isotropic, its shear modulus that of the classical
+    term, ``alpha mu`` = 60 MPa (the contact threshold's own ``13 p`` on top), its 2D bulk modulus
+    ``rho dp/drho`` of the Hertz law (``thermo.cold_pressure_and_stiffness``), rising with depth; and
+    the autodiff tangent equals central finite differences of the stress."""
+    import jax
+    import jax.numpy as jnp
+
+    from hertzflow.analysis.elastodynamics import bed_profile, tangent_moduli
+    from hertzflow.materials import thermo
+    from hertzflow.simulation import Simulation
+
+    eq = Simulation.from_case(EXAMPLES / "ballast_track_2d.toml").eq
+    y = np.array([0.39, 0.2875, 0.1875, 0.0625])
+    rho, k2, g = bed_profile(eq, y, DEPTH)
+    _, c2 = thermo.cold_pressure_and_stiffness(eq.material, jnp.asarray(rho))
+    np.testing.assert_allclose(k2, rho * np.asarray(c2), rtol=1e-6)
+    assert np.all(np.diff(k2) > 0) and 2e7 < k2[0] < k2[-1] < 3e8
+    p = np.asarray(thermo.cold_pressure(eq.material, jnp.asarray(rho)))
+    np.testing.assert_allclose(g, 0.6 * 1e8, rtol=2e-3)
+    assert np.all(g > 0.6e8) and np.all(g - 0.6e8 < 30 * p)
+
+    C = tangent_moduli(eq, rho[1:2])[0]
+    d = 1e-7
+
+    @jax.jit
+    def stress(r, A):
+        s, _ = eq.stress_from(r, tuple(tuple(A[i, j] for j in range(2)) for i in range(2)))
+        return jnp.array([[s[i][j] for j in range(2)] for i in range(2)])
+
+    def sigma(H):  # numpy for the deformation, the model's stress for the rest
+        A = np.eye(2) * np.sqrt(rho[1] / eq.reference_density) @ np.linalg.inv(np.eye(2) + H)
+        return np.asarray(stress(jnp.asarray(rho[1] / np.linalg.det(np.eye(2) + H)), jnp.asarray(A)))
+
+    for k in range(2):
+        for l in range(2):
+            e = np.zeros((2, 2))
+            e[k, l] = d
+            np.testing.assert_allclose((sigma(e) - sigma(-e)) / (2 * d), C[:, :, k, l], atol=1e-5 * C.max())
+
+
+@pytest.fixture(scope="module")
+def reference():
+    from hertzflow.analysis.elastodynamics import LayerModes, bed_profile
+    from hertzflow.simulation import Simulation
+
+    eq = Simulation.from_case(EXAMPLES / "ballast_track_2d.toml").eq
+    return LayerModes(lambda y: bed_profile(eq, y, DEPTH), LENGTH, DEPTH)
+
+
+def _pulse(tmp_path, amplitude=LOAD, end=0.025, **over):
+    """The 2D track case, one sleeper at x = 1.2 m, one half-sine of 10 ms; returns the time and
+    ``-delta sigma_yy`` at the three probes under it, their positions and their mean stress change
+    (132 x 16 cells unless ``over`` says otherwise)."""
+    from hertzflow.simulation import run
+
+    case = {"grid.cells": [132, 16], "time.end": end, "time.outputs": 1, "boundary.y_upper.first": SLEEPER,
+            "boundary.y_upper.number": 1, "boundary.y_upper.duration": DURATION, "boundary.y_upper.count": 1,
+            "boundary.y_upper.amplitude": amplitude, **over}
+    ds = run(EXAMPLES / "ballast_track_2d.toml", case, output=tmp_path)
+    under = np.flatnonzero(np.asarray(ds.attrs["probe_sleeper"]) == 0)
+    s = -(ds.probe_stress_yy.values[:, under] - ds.probe_stress_yy.values[0, under])
+    mean = ds.probe_pressure.values[:, under] - ds.probe_pressure.values[0, under]  # -tr(sigma)/2
+    return ds.probe_time.values, s, ds.probe_x.values[under], ds.probe_y.values[under], mean
+
+
+@pytest.fixture(scope="module")
+def small_pulse(tmp_path_factory):
+    return _pulse(tmp_path_factory.mktemp("small"))
+
+
+def test_small_sleeper_pulse_follows_linear_elastodynamics(small_pulse, reference):
+    """Under a 10 Pa, 10 ms sleeper pulse on the test's grid (5 x 2.5 cm cells) the vertical stress at
+    0.11, 0.21 and 0.34 m follows the linear layer: its peak within 8 % of the reference's (measured
+    0.84, 0.71, 0.61 of the load against 0.89, 0.75, 0.64), its history within 15 % of that peak (rms)
+    up to 5 ms after the pulse.  Before the surface faces took the edge cells as donors (and the
+    loaded ghosts sat at the face's potential), the same run gave 10.5, 9.7 and 8.5 times the load
+    (docs/ballast.md, "Small loads").  The mean stress ``-tr(sigma)/2`` peaks within 8 % of the
+    reference's too, which falls from 0.11 to 0.21 m and rises again at 0.34 m, next to the rigid base
+    (0.50, 0.40, 0.41 of the load; the static layer: 0.50, 0.37, 0.35)."""
+    t, s, x, y, mean = small_pulse
+    ref = reference.pulse_stress(x, y, t[::4], SLEEPER, WIDTH, DURATION, load=LOAD, start=START)
+    ref_v, ref_m = -ref[1].T, -0.5 * (ref[0] + ref[1]).T
+    s = s[::4]
+    peak = ref_v.max(axis=0)
+    np.testing.assert_allclose(s.max(axis=0), peak, rtol=0.08)
+    window = t[::4] < START + DURATION + 0.005
+    rms = np.sqrt(np.mean((s[window] - ref_v[window]) ** 2, axis=0))
+    assert np.all(rms < 0.15 * peak), (rms / peak)
+    np.testing.assert_allclose(mean[::4].max(axis=0), ref_m.max(axis=0), rtol=0.08)
+    assert ref_m.max(axis=0)[2] > ref_m.max(axis=0)[1]
+
+
+def test_bed_response_is_linear_in_a_small_sleeper_load(tmp_path):
+    """A 10 mPa pulse gives 1e-3 of the 10 Pa pulse's stresses at the sensors, to 6 % of the load at
+    every time (on the 10 Pa run's times: the CFL steps differ), on MUSCL-Hancock faces and on the
+    first-order balanced faces: no part of the response is independent of the load.  Measured 2.3 and
+    5.0 %: the limiters and the contact switches are not linear, and at 1 mPa the first-order bed's
+    rest noise (1e-4 Pa) shows.  Before the fixes of docs/ballast.md, "Small loads", any load, down to
+    1 mPa, pressed the bed with 80-100 Pa."""
+    def on(t, t1, s1):
+        return np.stack([np.interp(t, t1, s1[:, j]) for j in range(s1.shape[1])], axis=1)
+
+    for over in ({}, {"numerics.reconstruction": "godunov"}):
+        t, s = _pulse(tmp_path / f"big{len(over)}", end=0.016, **over)[:2]
+        t1, s1 = _pulse(tmp_path / f"small{len(over)}", amplitude=1e-2, end=0.016, **over)[:2]
+        assert 0.6 * LOAD < s.max() < LOAD
+        np.testing.assert_allclose(on(t, t1, s1) * (LOAD / 1e-2), s, atol=0.06 * LOAD)
