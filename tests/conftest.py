@@ -63,7 +63,7 @@ def case_dict(name):
 FIRST = ("test_examples.py", "test_ballast.py", "test_piles.py", "test_numerics.py", "test_parallel.py",
          "test_boundaries.py", "test_hyperelastic.py", "test_static_bound.py", "test_elastodynamics.py")
 #: modules whose tests share nothing (no module fixture, no compiled step): each test is its own work unit
-SPREAD = ("test_examples.py", "test_parallel.py", "test_static_bound.py", "test_elastodynamics.py")
+SPREAD = ("test_examples.py", "test_parallel.py", "test_static_bound.py")
 
 
 @pytest.hookimpl(tryfirst=True)  # before pytest-xdist reads the groups

@@ -150,7 +150,7 @@ def test_small_sleeper_pulse_follows_linear_elastodynamics(small_pulse, referenc
     assert ref_m.max(axis=0)[2] > ref_m.max(axis=0)[1]
 
 
-def test_bed_response_is_linear_in_a_small_sleeper_load(tmp_path):
+def test_bed_response_is_linear_in_a_small_sleeper_load(small_pulse, tmp_path):
     """A 10 mPa pulse gives 1e-3 of the 10 Pa pulse's stresses at the sensors, to 6 % of the load at
     every time (on the 10 Pa run's times: the CFL steps differ), on MUSCL-Hancock faces and on the
     first-order balanced faces: no part of the response is independent of the load.  Measured 2.3 and
@@ -161,7 +161,12 @@ def test_bed_response_is_linear_in_a_small_sleeper_load(tmp_path):
         return np.stack([np.interp(t, t1, s1[:, j]) for j in range(s1.shape[1])], axis=1)
 
     for over in ({}, {"numerics.reconstruction": "godunov"}):
-        t, s = _pulse(tmp_path / f"big{len(over)}", end=0.016, **over)[:2]
+        if over:
+            t, s = _pulse(tmp_path / "big", end=0.016, **over)[:2]
+        else:  # the 10 Pa run of the test above, over the same 16 ms
+            t, s = small_pulse[:2]
+            s = s[t <= 0.016]
+            t = t[t <= 0.016]
         t1, s1 = _pulse(tmp_path / f"small{len(over)}", amplitude=1e-2, end=0.016, **over)[:2]
         assert 0.6 * LOAD < s.max() < LOAD
         np.testing.assert_allclose(on(t, t1, s1) * (LOAD / 1e-2), s, atol=0.06 * LOAD)
