@@ -108,6 +108,7 @@ class LayerModes:
         mid = (np.arange(self.ne) + 0.5) * self.h
         self.rho, self.k2, self.g = (np.asarray(v, float) * np.ones(self.ne) for v in profile(mid))
         self.k = np.arange(self.nk) * np.pi / self.length
+        self._parts = self._assemble()
         self._eig = {}  # per wavenumber: its modes (computed once, on first use)
 
     # -- the 1D problem of one wavenumber --------------------------------------------------------
@@ -146,23 +147,23 @@ class LayerModes:
         S = [sum(total(c, p[m]) for c, p in terms) for m in range(3)]
         return S[0], S[1], S[2], total(self.rho, me)
 
-    def _matrices(self, k):
-        """Stiffness and mass of wavenumber ``k`` and the unknowns kept (at ``k = 0``, ``u_x = U sin 0``
-        vanishes: only ``V``)."""
-        if not hasattr(self, "_parts"):
-            self._parts = self._assemble()
+    def _dofs(self, n):
+        """The unknowns kept for wavenumber ``n``: all ``(U_j, V_j)``, but at ``k = 0`` only ``V``
+        (``u_x = U sin 0`` vanishes)."""
+        return np.arange(1, 2 * self.ne, 2) if n == 0 else np.arange(2 * self.ne)
+
+    def _matrices(self, n):
+        """Stiffness and mass of wavenumber ``n`` on its unknowns (``_dofs``)."""
         S0, S1, S2, M = self._parts
+        k, v = self.k[n], self._dofs(n)
         K = S0 + k * S1 + k * k * S2
-        if k == 0.0:
-            v = np.arange(1, K.shape[0], 2)
-            return K[np.ix_(v, v)], M[np.ix_(v, v)], v
-        return K, M, np.arange(K.shape[0])
+        return K[np.ix_(v, v)], M[np.ix_(v, v)]
 
     def _modes(self, n):
         if n not in self._eig:
             from scipy import linalg
 
-            K, M, _ = self._matrices(self.k[n])
+            K, M = self._matrices(n)
             w2, phi = linalg.eigh(K, M)
             self._eig[n] = (np.sqrt(np.maximum(w2, 0.0)), phi)
         return self._eig[n]
@@ -180,7 +181,6 @@ class LayerModes:
         """Rows mapping the unknowns of wavenumber ``n`` to ``(sigma_xx, sigma_yy, sigma_xy)`` at the
         points ``(x, y)``: the element midpoints' stresses (where the linear elements are most
         accurate), interpolated linearly in ``y`` between the two nearest midpoints."""
-        dofs = self._matrices(self.k[n])[2]
         k, h = self.k[n], self.h
         x, y = np.atleast_1d(np.asarray(x, float)), np.atleast_1d(np.asarray(y, float))
         s = np.clip(y / h - 0.5, 0.0, self.ne - 1.0)  # position in units of midpoints
@@ -200,20 +200,19 @@ class LayerModes:
                 rows[0, p] += w * ((k2 + g) * k * U + (k2 - g) * dV) * c
                 rows[1, p] += w * ((k2 - g) * k * U + (k2 + g) * dV) * c
                 rows[2, p] += w * g * (dU - k * V) * sn
-        return rows[:, :, dofs]
+        return rows[:, :, self._dofs(n)]
 
     def _force(self, n, p_n):
-        dofs = self._matrices(self.k[n])[2]
         f = np.zeros(2 * self.ne)
         f[-1] = -p_n  # the surface node's V: traction sigma_yy = -P
-        return f[dofs]
+        return f[self._dofs(n)]
 
     def static_stress(self, x, y, centre, width, load=1.0):
         """``(sigma_xx, sigma_yy, sigma_xy)`` at points ``(x, y)`` under a static strip load."""
         p = self.strip_coefficients(centre, width, load)
         out = 0.0
         for n in range(self.nk):
-            K = self._matrices(self.k[n])[0]
+            K = self._matrices(n)[0]
             out = out + self._probe_rows(n, x, y) @ np.linalg.solve(K, self._force(n, p[n]))
         return out
 
