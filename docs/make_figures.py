@@ -62,6 +62,7 @@ def main():
     ballast_tracks(FIG / "ballast_vertical_stress.png")
     slow_load(FIG / "ballast_slow_load.png")
     small_load(FIG / "ballast_small_load.png")
+    small_load_3d(FIG / "ballast_small_load_3d.png")
     deposits()
 
 
@@ -887,6 +888,62 @@ def small_load(path, schemes=SMALL_LOAD_SCHEMES):
     ax[0].legend(fontsize=7)
     fig.suptitle("A 10 Pa, 10 ms sleeper pulse on the ballast bed (x = 1.2 m) against the linear "
                  "elastodynamics of its tangent stiffness", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+SMALL_LOAD_3D = {"grid.upper": [2.0, 0.4, 0.6], "time.end": 0.02, "time.outputs": 1, "boundary.y_upper.number": 1,
+                 "boundary.y_upper.extent": [0.1, 0.5], "boundary.y_upper.start": 0.005,
+                 "boundary.y_upper.amplitude": 10.0,
+                 "output.probes": [{"name": f"s1_{k}", "position": [0.6, y, 0.3]}
+                                   for k, y in (("a", 0.2875), ("b", 0.1875), ("c", 0.0625))]}
+SMALL_LOAD_3D_SCHEMES = {
+    "MUSCL-Hancock, 40 x 16 x 12 (the test's grid)": {"grid.cells": [40, 16, 12]},
+    "MUSCL-Hancock, 80 x 32 x 24": {"grid.cells": [80, 32, 24]},
+    "first order, lateral balance, 40 x 16 x 12": {"grid.cells": [40, 16, 12], "numerics.reconstruction": "godunov"},
+    "MUSCL-Hancock, static_bound, 40 x 16 x 12": {"grid.cells": [40, 16, 12], "numerics.static_bound": True},
+}
+
+
+def small_load_3d(path, schemes=SMALL_LOAD_3D_SCHEMES):
+    """docs/ballast.md, "Small loads": the same on the 3D piece of the tests (2 x 0.4 x 0.6 m, one 0.25 x 0.4 m
+    sleeper at x = 0.6 m between walls), against ``analysis.elastodynamics.BoxModes``.  Prints the peaks.
+    About 14 minutes on 2 cores (the 80 x 32 x 24 run: 10)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hertzflow.analysis.elastodynamics import BoxModes, bed_profile
+    from hertzflow.simulation import Simulation
+
+    eq = Simulation.from_case(ROOT / "examples" / "ballast_track_3d.toml", {"grid.cells": [4, 4, 4]}).eq
+    box = BoxModes(lambda y: bed_profile(eq, y, 0.4), 2.0, 0.4, 0.6, kmax=180.0)
+    rect = [((0.475, 0.725), (0.1, 0.5))]
+    load = SMALL_LOAD_3D["boundary.y_upper.amplitude"]
+    fig, ax = plt.subplots(1, 3, figsize=(14, 4.2), sharey=True)
+    t_ref = np.linspace(0.0, SMALL_LOAD_3D["time.end"], 401)
+    for k, (label, over) in enumerate(schemes.items()):
+        with tempfile.TemporaryDirectory() as tmp:
+            ds = run(ROOT / "examples" / "ballast_track_3d.toml", {**SMALL_LOAD_3D, **over}, output=tmp)
+        x, y, z = ds.probe_x.values, ds.probe_y.values, ds.probe_z.values
+        if k == 0:  # the reference at the test grid's probes
+            ref = -box.pulse_stress(x, y, z, t_ref, rect, 0.01, load=load, start=0.005)[1] / load
+            for j in range(3):
+                ax[j].plot(t_ref * 1e3, ref[j], "k", lw=1.5, label="linear elastodynamics of the bed")
+                ax[j].set_title(f"{0.4 - y[j]:.3f} m under the sleeper ({x[j]:.3f}, {z[j]:.3f})", fontsize=9)
+                ax[j].set_xlabel("t [ms]")
+        s = -(ds.probe_stress_yy.values - ds.probe_stress_yy.values[0]) / load
+        r = -box.pulse_stress(x, y, z, ds.probe_time.values[::4], rect, 0.01, load=load, start=0.005)[1].T / load
+        for j in range(3):
+            ax[j].plot(ds.probe_time.values * 1e3, s[:, j], color=f"C{k}", lw=1, label=label)
+        print("small load 3D:", label, "peak / load", np.round(s.max(axis=0), 3), "reference at its probes",
+              np.round(r.max(axis=0), 3))
+    ax[0].set_ylabel("vertical stress / load")
+    ax[0].legend(fontsize=7)
+    fig.suptitle("A 10 Pa, 10 ms sleeper pulse on the 3D piece (0.25 x 0.4 m sleeper between walls) against the "
+                 "linear elastodynamics of its tangent stiffness", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

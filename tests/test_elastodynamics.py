@@ -3,7 +3,8 @@
 A 10 Pa pulse is small against the bed's prestress below its top cells (0.1-6 kPa), so the model must
 give the response of a linear elastic layer with the tangent stiffness of its own energy, whatever the
 scheme: an independent reference (a cosine series along the track, finite elements across the layer,
-modal superposition in time) that does not use the finite-volume code.
+modal superposition in time) that does not use the finite-volume code; in 3D the same between four
+walls (``BoxModes``), for the small track piece of tests/test_ballast.py.
 """
 from __future__ import annotations
 
@@ -170,3 +171,90 @@ def test_bed_response_is_linear_in_a_small_sleeper_load(small_pulse, tmp_path):
         t1, s1 = _pulse(tmp_path / f"small{len(over)}", amplitude=1e-2, end=0.016, **over)[:2]
         assert 0.6 * LOAD < s.max() < LOAD
         np.testing.assert_allclose(on(t, t1, s1) * (LOAD / 1e-2), s, atol=0.06 * LOAD)
+
+
+# -- 3D: the small track piece of tests/test_ballast.py -----------------------------------------------
+
+PIECE, SLEEPER3, ACROSS = (2.0, 0.4, 0.6), 0.6, (0.1, 0.5)  # m: the piece, sleeper 1's centre, its extent in z
+RECT = [((SLEEPER3 - WIDTH / 2, SLEEPER3 + WIDTH / 2), ACROSS)]
+
+
+def test_box_modes_reduce_to_the_plane_strain_layer_and_give_loves_rectangle():
+    """Uniform moduli.  A load uniform across the box is Burmister's strip to 3e-4 of the load (measured 1.5e-4), with the
+    plane-strain ``sigma_zz = nu (sigma_xx + sigma_yy)``; a 0.25 x 0.4 m rectangle on a 2 m thick layer
+    gives, 0.1-0.2 m under its centre, the vertical stress of the half-space (Holl's form of
+    Boussinesq's integral, ``track.rectangle_load_stress``) to 1e-3 (measured 3e-4: the rigid base
+    2 m down); and a square load is symmetric under ``x <-> z``."""
+    from hertzflow.analysis import track
+    from hertzflow.analysis.elastodynamics import BoxModes
+
+    nu = 0.3
+    y = np.array([0.2875, 0.1875, 0.0625])
+    m = BoxModes(_uniform(nu), LENGTH, DEPTH, 0.3)
+    sxx, syy, szz, sxy, syz, sxz = m.static_stress(np.full(3, 3.3), y, np.full(3, 0.1),
+                                                   [((3.3 - WIDTH / 2, 3.3 + WIDTH / 2), (0.0, 0.3))])
+    v, h = track.layer_strip_stress(DEPTH - y, WIDTH, DEPTH, nu)
+    np.testing.assert_allclose(-syy, v, atol=3e-4)
+    np.testing.assert_allclose(-sxx, h, atol=3e-4)
+    np.testing.assert_allclose(szz, nu * (sxx + syy), atol=1e-12)
+    np.testing.assert_allclose([sxy, syz, sxz], 0.0, atol=1e-12)
+
+    m = BoxModes(_uniform(nu), 2.0, 2.0, 2.0, elements=240, kmax=250)
+    d = np.array([0.1, 0.15, 0.2])
+    s = m.static_stress(np.ones(3), 2.0 - d, np.ones(3), [((0.875, 1.125), (0.8, 1.2))])
+    np.testing.assert_allclose(-s[1], track.rectangle_load_stress(d, WIDTH, 0.4), atol=1e-3)
+    sq = [((0.85, 1.15), (0.85, 1.15))]
+    a = m.static_stress(np.full(3, 1.05), 2.0 - d, np.full(3, 0.95), sq)
+    b = m.static_stress(np.full(3, 0.95), 2.0 - d, np.full(3, 1.05), sq)
+    np.testing.assert_allclose(a[[0, 1, 2, 3, 4, 5]], b[[2, 1, 0, 4, 3, 5]], atol=1e-9)
+    assert np.all(np.abs(a[[3, 4, 5]]) > 1e-3)  # the shear stresses are not trivially 0 there
+
+
+@pytest.fixture(scope="module")
+def reference_3d():
+    """The 3D bed of examples/ballast_track_3d.toml on the test piece (``kmax`` 180 per metre: the
+    probes' stresses change by less than 1e-4 of the load from 380, measured)."""
+    from hertzflow.analysis.elastodynamics import BoxModes, bed_profile
+    from hertzflow.simulation import Simulation
+
+    eq = Simulation.from_case(EXAMPLES / "ballast_track_3d.toml", {"grid.cells": [4, 4, 4]}).eq
+    return BoxModes(lambda y: bed_profile(eq, y, DEPTH), PIECE[0], DEPTH, PIECE[2], kmax=180.0)
+
+
+def test_box_modes_of_the_3d_bed_are_static_under_a_slow_pulse(reference_3d):
+    """The modal superposition at the peak of a slow half-sine (10 s) is the static solution to 1e-3."""
+    x, y, z = np.full(3, 0.575), np.array([0.2875, 0.1875, 0.0625]), np.full(3, 0.325)
+    static = reference_3d.static_stress(x, y, z, RECT)
+    slow = reference_3d.pulse_stress(x, y, z, [5.0], RECT, 10.0)[..., 0]
+    np.testing.assert_allclose(slow, static, atol=1e-3)
+    assert 0.4 < -static[1, 2] < -static[1, 1] < -static[1, 0] < 1.0
+
+
+def test_small_sleeper_pulse_in_3d_follows_linear_elastodynamics(reference_3d, tmp_path):
+    """The 3D piece (2 x 0.4 x 0.6 m, 5 x 2.5 x 5 cm cells), one 0.25 x 0.4 m sleeper between walls 0.1 m
+    from its ends, loaded by 10 Pa for 10 ms: the vertical stress under it at 0.11, 0.21 and 0.34 m
+    peaks within 10 % of the linear box's (measured -8.2, +0.8, +7.5 %), and follows its history within
+    20 % of that peak (rms, measured 5.8, 9.8, 14.4 %) until 5 ms after the pulse; the mean stress
+    ``-tr(sigma)/3`` peaks within 10 % of the reference's (measured -3, +4, +3 %).  On 80 x 32 x 24
+    cells the peaks are -8.2, -3.1, +2.2 % off and the rms 4.1, 4.7, 8.0 % (docs/ballast.md, "Small
+    loads"): the deeper sensors converge, the top one does not move between the two grids."""
+    from hertzflow.simulation import run
+
+    probes = [{"name": f"s1_{k}", "position": [SLEEPER3, y, 0.3]} for k, y in (("a", 0.2875), ("b", 0.1875),
+                                                                                ("c", 0.0625))]
+    ds = run(EXAMPLES / "ballast_track_3d.toml",
+             {"grid.upper": list(PIECE), "grid.cells": [40, 16, 12], "time.end": START + DURATION + 0.005,
+              "time.outputs": 1, "boundary.y_upper.number": 1, "boundary.y_upper.extent": list(ACROSS),
+              "boundary.y_upper.start": START, "boundary.y_upper.amplitude": LOAD, "output.probes": probes},
+             output=tmp_path)
+    t = ds.probe_time.values[::4]
+    s = -(ds.probe_stress_yy.values[::4] - ds.probe_stress_yy.values[0])
+    mean = ds.probe_pressure.values[::4] - ds.probe_pressure.values[0]
+    ref = reference_3d.pulse_stress(ds.probe_x.values, ds.probe_y.values, ds.probe_z.values, t, RECT, DURATION,
+                                    load=LOAD, start=START)
+    ref_v, ref_m = -ref[1].T, -(ref[0] + ref[1] + ref[2]).T / 3.0
+    peak = ref_v.max(axis=0)
+    np.testing.assert_allclose(s.max(axis=0), peak, rtol=0.10)
+    rms = np.sqrt(np.mean((s - ref_v) ** 2, axis=0))
+    assert np.all(rms < 0.20 * peak), (rms / peak)
+    np.testing.assert_allclose(mean.max(axis=0), ref_m.max(axis=0), rtol=0.10)

@@ -17,6 +17,11 @@ whose solution does not depend on the finite-volume scheme:
   response is ``K^-1 f`` per wavenumber.
 * With uniform moduli its static stresses are those of Burmister's layer
   (:func:`hertzflow.analysis.track.layer_strip_stress`, plane strain with ``K2 = lambda + G``; tested).
+* ``BoxModes`` is the same in 3D, between four free-slip walls: a double cosine series, each pair of
+  wavenumbers the in-plane problem of ``LayerModes`` at ``k = |(k_x, k_z)|`` (with ``lambda + G`` of
+  the 3D tangent), loaded by rectangles (sleepers).  Tested: a load uniform across the box gives
+  Burmister's strip, and a rectangle on a thick layer the half-space's stress under its centre
+  (:func:`hertzflow.analysis.track.rectangle_load_stress`).
 
 Geometric (initial-stress) terms are left out: they are of order ``p / G`` (1e-4 in the ballast bed).
 """
@@ -49,25 +54,33 @@ def tangent_moduli(eq, rho):
 
 def bed_profile(eq, heights, thickness, gravity=9.81):
     """``(rho, K2, G)`` at ``heights`` above the base of a layer of ``thickness`` at rest under
-    ``gravity`` (2D): the hydrostatic density ``rho(h = g (H - y))`` of the material, and the bulk and
-    shear moduli of its tangent stiffness.  Raises where the tangent is not isotropic to 1e-3 (the
-    isotropic rest state of an isotropic energy is)."""
+    ``gravity`` (2D or 3D): the hydrostatic density ``rho(h = g (H - y))`` of the material, and
+    ``K2 = (C_xxxx + C_xxyy)/2 = lambda + G`` and ``G = (C_xxxx - C_xxyy)/2`` of its tangent stiffness
+    (in 2D ``K2`` is the plane-strain bulk modulus; in 3D ``lambda + G`` is what the in-plane problem
+    of one horizontal wavenumber needs, :class:`BoxModes`).  Raises where the tangent is not isotropic
+    to 1e-3 (the isotropic rest state of an isotropic energy is)."""
     import jax.numpy as jnp
 
-    if eq.dim != 2:
-        raise ValueError(f"bed_profile: a 2D equation is needed, got dim = {eq.dim}")
+    d = eq.dim
+    if d not in (2, 3):
+        raise ValueError(f"bed_profile: a 2D or 3D equation is needed, got dim = {d}")
     y = np.asarray(heights, float)
     rho = np.asarray(eq.material.density_from_enthalpy(jnp.asarray(gravity * (thickness - y))))
     C = tangent_moduli(eq, rho)
-    k2 = 0.5 * (C[:, 0, 0, 0, 0] + C[:, 0, 0, 1, 1])
-    g = 0.5 * (C[:, 0, 0, 0, 0] - C[:, 0, 0, 1, 1])
-    scale = C[:, 0, 0, 0, 0]
-    checks = [C[:, 1, 1, 1, 1] - C[:, 0, 0, 0, 0], C[:, 1, 1, 0, 0] - C[:, 0, 0, 1, 1],
-              C[:, 0, 1, 0, 1] - g, C[:, 0, 1, 1, 0] - g, C[:, 0, 0, 0, 1], C[:, 1, 1, 0, 1]]
+    lam, scale = C[:, 0, 0, 1, 1], C[:, 0, 0, 0, 0]
+    g = 0.5 * (scale - lam)
+    checks = []
+    for i in range(d):
+        for j in range(d):
+            for k in range(d):
+                for l in range(d):
+                    # isotropic: C_ijkl = lambda d_ij d_kl + G (d_ik d_jl + d_il d_jk)
+                    iso = lam * (i == j) * (k == l) + g * ((i == k) * (j == l) + (i == l) * (j == k))
+                    checks.append(C[:, i, j, k, l] - iso)
     worst = max(float(np.max(np.abs(c) / scale)) for c in checks)
     if worst > 1e-3:
         raise ValueError(f"bed_profile: the tangent stiffness is not isotropic (relative deviation {worst:.1e})")
-    return rho, k2, g
+    return rho, lam + g, g
 
 
 def half_sine_response(omega, t, duration):
@@ -162,31 +175,31 @@ class LayerModes:
     def _modes(self, n):
         if n not in self._eig:
             from scipy import linalg
+            from threadpoolctl import threadpool_limits
 
             K, M = self._matrices(n)
-            w2, phi = linalg.eigh(K, M)
+            with threadpool_limits(1, user_api="blas"):  # small matrices: threads only contend
+                w2, phi = linalg.eigh(K, M)
             self._eig[n] = (np.sqrt(np.maximum(w2, 0.0)), phi)
         return self._eig[n]
 
     # -- loads and probes ------------------------------------------------------------------------
     def strip_coefficients(self, centre, width, load=1.0):
         """Cosine coefficients ``p_n`` of a uniform pressure ``load`` on ``|x - centre| < width/2``."""
-        b, k, L = 0.5 * width, self.k, self.length
-        with np.errstate(divide="ignore", invalid="ignore"):
-            p = np.where(k > 0, 4.0 * load / (L * np.where(k > 0, k, 1.0)) * np.cos(k * centre) * np.sin(k * b), 0.0)
-        p[0] = 2.0 * b * load / L
-        return p
+        return rectangle_coefficients(self.k, self.length, centre - 0.5 * width, centre + 0.5 * width, load)
 
-    def _probe_rows(self, n, x, y):
-        """Rows mapping the unknowns of wavenumber ``n`` to ``(sigma_xx, sigma_yy, sigma_xy)`` at the
-        points ``(x, y)``: the element midpoints' stresses (where the linear elements are most
-        accurate), interpolated linearly in ``y`` between the two nearest midpoints."""
-        k, h = self.k[n], self.h
-        x, y = np.atleast_1d(np.asarray(x, float)), np.atleast_1d(np.asarray(y, float))
+    def _base_rows(self, y):
+        """Per point at height ``y``: rows of the full unknowns ``(U_j, V_j)`` giving ``lambda U``,
+        ``lambda V'``, ``G U``, ``G V'``, ``G U'``, ``G V`` (``lambda = K2 - G``) as element-midpoint
+        values (where the linear elements are most accurate) interpolated linearly in ``y`` between
+        the two nearest midpoints; shape ``(6, points, 2 ne)``.  Every stress is a combination of them
+        with factors of the wavenumber and of the position along the layer."""
+        h = self.h
+        y = np.atleast_1d(np.asarray(y, float))
         s = np.clip(y / h - 0.5, 0.0, self.ne - 1.0)  # position in units of midpoints
         e0 = np.minimum(np.floor(s).astype(int), self.ne - 2)
         full = 2 * self.ne  # unknowns (U_j, V_j), j = 1 .. ne, before dropping U at k = 0
-        rows = np.zeros((3, len(y), full))
+        rows = np.zeros((6, len(y), full))
         for p in range(len(y)):
             for e, w in ((e0[p], 1.0 - (s[p] - e0[p])), (e0[p] + 1, s[p] - e0[p])):
                 # element e spans nodes e and e + 1, whose unknowns are 2 (node - 1) (+1); node 0 is fixed
@@ -195,11 +208,18 @@ class LayerModes:
                     if node >= 1:
                         iu, iv = 2 * node - 2, 2 * node - 1
                         U[iu], V[iv], dU[iu], dV[iv] = half, half, slope, slope
-                k2, g = self.k2[e], self.g[e]
-                c, sn = np.cos(k * x[p]), np.sin(k * x[p])
-                rows[0, p] += w * ((k2 + g) * k * U + (k2 - g) * dV) * c
-                rows[1, p] += w * ((k2 - g) * k * U + (k2 + g) * dV) * c
-                rows[2, p] += w * g * (dU - k * V) * sn
+                lam, g = self.k2[e] - self.g[e], self.g[e]
+                rows[:, p] += w * np.array([lam * U, lam * dV, g * U, g * dV, g * dU, g * V])
+        return rows
+
+    def _probe_rows(self, n, x, y):
+        """Rows mapping the unknowns of wavenumber ``n`` to ``(sigma_xx, sigma_yy, sigma_xy)`` at the
+        points ``(x, y)`` (``_base_rows``)."""
+        k = self.k[n]
+        x = np.atleast_1d(np.asarray(x, float))
+        lu, ldv, gu, gdv, gdu, gv = self._base_rows(y)
+        c, sn = np.cos(k * x)[:, None], np.sin(k * x)[:, None]
+        rows = np.array([(k * lu + ldv + 2.0 * k * gu) * c, (k * lu + ldv + 2.0 * gdv) * c, (gdu - k * gv) * sn])
         return rows[:, :, self._dofs(n)]
 
     def _force(self, n, p_n):
@@ -227,4 +247,127 @@ class LayerModes:
             omega, phi = self._modes(n)
             c = (self._probe_rows(n, x, y) @ phi) * (phi.T @ self._force(n, p[n]))  # (3, points, modes)
             out = out + c @ half_sine_response(omega[:, None], tau[None, :], duration)
+        return out
+
+
+def rectangle_coefficients(k, length, lower, upper, load=1.0):
+    """Cosine coefficients on ``[0, length]`` (wavenumbers ``k = n pi / length``) of ``load`` on
+    ``lower < x < upper``: ``(upper - lower) load / length`` at ``k = 0``, ``2 load (sin k upper -
+    sin k lower) / (length k)`` otherwise."""
+    k = np.asarray(k, float)
+    safe = np.where(k > 0, k, 1.0)
+    out = np.where(k > 0, 2.0 * load * (np.sin(safe * upper) - np.sin(safe * lower)) / (length * safe), 0.0)
+    return np.where(k > 0, out, (upper - lower) * load / length)
+
+
+class BoxModes(LayerModes):
+    """Linear elastodynamics of a 3D layer ``0 <= x <= length``, ``0 <= y <= thickness`` (up),
+    ``0 <= z <= width``: free-slip walls on the four sides, no displacement at ``y = 0``, a normal
+    traction on the surface (``profile`` and ``elements`` as for :class:`LayerModes`, with ``K2 =
+    lambda + G`` of the 3D tangent, :func:`bed_profile`).
+
+    The walls make a double cosine series exact: ``u_x = (k_x/k) U(y) sin k_x x cos k_z z``, ``u_z =
+    (k_z/k) U(y) cos k_x x sin k_z z``, ``u_y = V(y) cos k_x x cos k_z z``.  With moduli that vary only
+    in ``y``, each pair ``(k_x, k_z)`` is the in-plane problem of :class:`LayerModes` at ``k = |(k_x,
+    k_z)|`` (it is a sum of four plane waves, each in plane strain along its own direction, all with
+    the same ``U, V``; the motion across them is not loaded by a normal traction), so the same 1D
+    elements serve.  Pairs with ``k <= kmax`` are kept (the default ``kmax``, 380 per metre, is the
+    2D case's 800 modes on 6.6 m)."""
+
+    def __init__(self, profile, length, thickness, width, elements=48, kmax=380.0):
+        super().__init__(profile, length, thickness, elements=elements, modes=1)
+        self.width, self.kmax = float(width), float(kmax)
+        kx = np.arange(int(kmax * self.length / np.pi) + 1) * np.pi / self.length
+        kz = np.arange(int(kmax * self.width / np.pi) + 1) * np.pi / self.width
+        KX, KZ = np.meshgrid(kx, kz, indexing="ij")
+        keep = np.hypot(KX, KZ) <= kmax
+        self.kx, self.kz = KX[keep], KZ[keep]
+        self.kk = np.hypot(self.kx, self.kz)
+        self._batches = None
+
+    def load_coefficients(self, rectangles, load=1.0):
+        """Coefficient of each kept pair for a uniform pressure ``load`` on the union of disjoint
+        ``rectangles`` ``((x0, x1), (z0, z1))``."""
+        out = 0.0
+        for (x0, x1), (z0, z1) in rectangles:
+            out = out + (rectangle_coefficients(self.kx, self.length, x0, x1, load)
+                         * rectangle_coefficients(self.kz, self.width, z0, z1))
+        return out
+
+    def _stiffness(self, k):
+        S0, S1, S2, _ = self._parts
+        return S0 + k[:, None, None] * S1 + (k * k)[:, None, None] * S2
+
+    def _modes_all(self, chunk=512):
+        """Per batch of pairs: ``(index, omega, phi)`` with ``K phi = omega^2 M phi``, ``phi^T M phi =
+        1`` (all unknowns: at ``k = 0`` the ``U`` modes are not loaded and do not enter a stress)."""
+        if self._batches is None:
+            from threadpoolctl import threadpool_limits
+
+            M = self._parts[3]
+            Linv = np.linalg.inv(np.linalg.cholesky(M))
+            self._batches = []
+            # one BLAS thread: on 96 x 96 matrices OpenBLAS's threads only contend (3 s against 50 s
+            # beside a running solver, measured)
+            with threadpool_limits(1, user_api="blas"):
+                for lo in range(0, len(self.kk), chunk):
+                    idx = np.arange(lo, min(lo + chunk, len(self.kk)))
+                    w2, Q = np.linalg.eigh(Linv @ self._stiffness(self.kk[idx]) @ Linv.T)
+                    self._batches.append((idx, np.sqrt(np.maximum(w2, 0.0)), Linv.T @ Q))
+        return self._batches
+
+    def _stresses(self, idx, x, y, z, u):
+        """``(sigma_xx, sigma_yy, sigma_zz, sigma_xy, sigma_yz, sigma_xz)`` at the points, shape ``(6,
+        points, times)``, summed over the pairs ``idx`` from their unknowns ``u`` (``(pairs, 2 ne,
+        times)``, already scaled by the load's coefficients)."""
+        x, z = np.atleast_1d(np.asarray(x, float)), np.atleast_1d(np.asarray(z, float))
+        lu, ldv, gu, gdv, gdu, gv = np.einsum("rpd,qdt->rqpt", self._base_rows(y), u)  # each (pairs, points, t)
+        k, kx, kz = self.kk[idx], self.kx[idx], self.kz[idx]
+        safe = np.where(k > 0, k, 1.0)
+        fx, fz = np.where(k > 0, kx / safe, 0.0), np.where(k > 0, kz / safe, 0.0)  # k = 0: no U
+        cx, sx = np.cos(np.outer(kx, x))[..., None], np.sin(np.outer(kx, x))[..., None]  # (pairs, points, 1)
+        cz, sz = np.cos(np.outer(kz, z))[..., None], np.sin(np.outer(kz, z))[..., None]
+        k, kx, fx, fz = (v[:, None, None] for v in (k, kx, fx, fz))
+        vol = k * lu + ldv  # lambda div u (over the pair's cos cos)
+        shear = gdu - k * gv  # G (U' - k V)
+        out = [(vol + 2.0 * kx * fx * gu) * cx * cz, (vol + 2.0 * gdv) * cx * cz,
+               (vol + 2.0 * k * fz * fz * gu) * cx * cz, fx * shear * sx * cz, fz * shear * cx * sz,
+               -2.0 * k * fx * fz * gu * sx * sz]
+        return np.array([q.sum(axis=0) for q in out])
+
+    def static_stress(self, x, y, z, rectangles, load=1.0):
+        """The six stresses at points ``(x, y, z)`` under a static pressure on ``rectangles``
+        (:meth:`load_coefficients`)."""
+        from scipy import linalg
+
+        c = self.load_coefficients(rectangles, load)
+        f = np.zeros(2 * self.ne)
+        f[-1] = -1.0  # the surface node's V: traction sigma_yy = -P
+        # the stiffness is banded (each node couples to its neighbours: 3 unknowns either side), so each
+        # pair is one banded Cholesky solve, in the upper form ab[3 + i - j, j] = K[i, j]
+        d = 2 * self.ne
+        i, j = np.triu_indices(d)
+        band = j - i <= 3
+        i, j = i[band], j[band]
+        parts = [np.zeros((4, d)) for _ in range(3)]
+        for part, S in zip(parts, self._parts[:3]):
+            part[3 + i - j, j] = S[i, j]
+        out = 0.0
+        for lo in range(0, len(self.kk), 512):
+            idx = np.arange(lo, min(lo + 512, len(self.kk)))
+            u = np.array([linalg.solveh_banded(parts[0] + k * parts[1] + k * k * parts[2], f) for k in self.kk[idx]])
+            out = out + self._stresses(idx, x, y, z, (u * c[idx, None])[..., None])
+        return out[..., 0]
+
+    def pulse_stress(self, x, y, z, t, rectangles, duration, load=1.0, start=0.0):
+        """The six stresses at points ``(x, y, z)`` and times ``t`` (shape ``(6, points, times)``)
+        under a pressure ``load sin(pi (t - start)/duration)`` on ``rectangles`` during ``[start,
+        start + duration]``, the layer at rest before."""
+        c = self.load_coefficients(rectangles, load)
+        tau = np.asarray(t, float) - start
+        out = 0.0
+        for idx, omega, phi in self._modes_all():
+            q = -phi[:, -1, :] * c[idx, None]  # modal force phi^T f, f = -c on the surface V
+            h = half_sine_response(omega[:, :, None], tau[None, None, :], duration) * q[:, :, None]
+            out = out + self._stresses(idx, x, y, z, np.einsum("qdm,qmt->qdt", phi, h))
         return out
