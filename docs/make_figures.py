@@ -63,6 +63,7 @@ def main():
     slow_load(FIG / "ballast_slow_load.png")
     small_load(FIG / "ballast_small_load.png")
     small_load_3d(FIG / "ballast_small_load_3d.png")
+    small_load_edges(FIG / "ballast_small_load_edges.png")
     deposits()
 
 
@@ -946,6 +947,68 @@ def small_load_3d(path, schemes=SMALL_LOAD_3D_SCHEMES):
                  "linear elastodynamics of its tangent stiffness", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def small_load_edges(path, grids=((12, 16, 12), (24, 32, 24))):
+    """docs/ballast.md, "The 3D piece against linear elastodynamics": a 0.3 x 0.3 m sleeper in the middle of a
+    0.6 x 0.4 x 0.6 m box, 10 Pa, at the load's peak (10 ms): the vertical stress across the sleeper's centre at
+    the depth of the top sensor, and the section through the centre, against ``BoxModes``.  Prints the values
+    beside the sleeper's edge and the displacement gradient of the cells there.  About 3 minutes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hertzflow.analysis.elastodynamics import BoxModes, bed_profile
+    from hertzflow.simulation import Simulation
+
+    size, width, load = 0.6, 0.3, 10.0
+    rect = [((0.15, 0.45), (0.15, 0.45))]
+    eq = Simulation.from_case(ROOT / "examples" / "ballast_track_3d.toml", {"grid.cells": [4, 4, 4]}).eq
+    box = BoxModes(lambda y: bed_profile(eq, y, 0.4), size, 0.4, size, kmax=180.0)
+    fig, ax = plt.subplots(1, 1 + len(grids), figsize=(5 + 4.5 * len(grids), 4.6), constrained_layout=True)
+    xs = np.linspace(0.0025, size - 0.0025, 240)
+    for k, cells in enumerate(grids):
+        over = {"grid.upper": [size, 0.4, size], "grid.cells": list(cells), "time.end": 0.01, "time.outputs": 1,
+                "boundary.y_upper.number": 1, "boundary.y_upper.first": size / 2, "boundary.y_upper.width": width,
+                "boundary.y_upper.extent": [0.15, 0.45], "boundary.y_upper.start": 0.005,
+                "boundary.y_upper.amplitude": load, "output.probes": []}
+        with tempfile.TemporaryDirectory() as tmp:
+            ds = run(ROOT / "examples" / "ballast_track_3d.toml", over, output=tmp).load()
+        x, y, z = ds.x.values, ds.y.values, ds.z.values
+        iz, jy = len(z) // 2, int(np.argmin(np.abs(y - 0.2875)))
+        d = -(ds.stress_yy.isel(time=-1) - ds.stress_yy.isel(time=0)).values / load
+        row = d[:, jy, iz]
+        ref = -box.pulse_stress(xs, np.full(len(xs), y[jy]), np.full(len(xs), z[iz]), [0.01], rect, 0.01,
+                                load=load, start=0.005)[1, :, 0] / load
+        ax[0].step(x, row, where="mid", color=f"C{k}", label=f"hertzflow {cells[0]} x {cells[1]} x {cells[2]}, "
+                   f"{0.4 - y[jy]:.3f} m deep")
+        ax[0].plot(xs, ref, color=f"C{k}", ls="--", lw=1, label=f"linear elastodynamics, {0.4 - y[jy]:.3f} m deep")
+        sec = d[:, :, iz].T
+        im = ax[1 + k].imshow(sec, origin="lower", extent=[0, size, 0, 0.4], vmin=0, vmax=1, cmap="viridis",
+                              aspect="auto")
+        ax[1 + k].contour(x, y, sec, levels=[0.2, 0.4, 0.6, 0.8], colors="w", linewidths=0.8)
+        refsec = -box.pulse_stress(np.repeat(x, len(y)), np.tile(y, len(x)), np.full(len(x) * len(y), z[iz]), [0.01],
+                                   rect, 0.01, load=load, start=0.005)[1, :, 0].reshape(len(x), len(y)).T / load
+        ax[1 + k].contour(x, y, refsec, levels=[0.2, 0.4, 0.6, 0.8], colors="k", linestyles="--", linewidths=0.8)
+        ax[1 + k].set(xlabel="x [m]", ylabel="y [m]", title=f"section z = {z[iz]:.3f} m, {cells[0]} x {cells[1]} x {cells[2]}")
+        edge = int(np.searchsorted(x, 0.15))  # the first cell under the sleeper
+        a0 = ds.distortion_xx.isel(time=0).values
+        grad = {c: -((ds[f"distortion_{c}"].isel(time=-1) - ds[f"distortion_{c}"].isel(time=0)).values / a0)[
+            edge - 1, jy, iz] for c in ("yx", "xy")}
+        print(f"edges {cells}: vertical stress / load at {0.4 - y[jy]:.3f} m beside the edge", np.round(row[edge - 1:edge + 1], 3),
+              "linear", np.round(-box.pulse_stress(x[edge - 1:edge + 1], np.full(2, y[jy]), np.full(2, z[iz]), [0.01], rect,
+                                                   0.01, load=load, start=0.005)[1, :, 0] / load, 3),
+              "; outer cell du_y/dx, du_x/dy", {c: float(f"{v:.3g}") for c, v in grad.items()})
+    fig.colorbar(im, ax=ax[1:], shrink=0.8)
+    ax[0].axvspan(0.15, 0.45, color="0.9")
+    ax[0].set(xlabel="x [m] (sleeper shaded)", ylabel="vertical stress / load",
+              title="across the sleeper's centre at the load's peak")
+    ax[0].legend(fontsize=7)
+    fig.suptitle("10 Pa on a 0.3 x 0.3 m sleeper, at 10 ms: vertical stress / load of hertzflow (colour, white "
+                 "contours 0.2-0.8) and of the linear elastodynamics of the bed (black dashed)", fontsize=9)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
