@@ -850,6 +850,25 @@ SMALL_LOAD_SCHEMES = {
 }
 
 
+def _plot_sensors(ax, t, s, ref, k, label):
+    """One run's three sensor histories ``s`` (in colour ``k``); prints its peaks beside the reference's."""
+    for j in range(3):
+        ax[j].plot(t * 1e3, s[:, j], color=f"C{k}", lw=1, label=label.split(": ", 1)[1])
+    print(label, "peak / load", np.round(s.max(axis=0), 3), "reference at its probes", np.round(ref.max(axis=0), 3))
+
+
+def _finish_histories(fig, ax, path, title):
+    """Labels, legend and title of a row of sensor histories (``small_load``, ``small_load_3d``); saves it."""
+    import matplotlib.pyplot as plt
+
+    ax[0].set_ylabel("vertical stress / load")
+    ax[0].legend(fontsize=7)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def small_load(path, schemes=SMALL_LOAD_SCHEMES):
     """docs/ballast.md, "Small loads": the vertical stress at the three sensors under a 10 Pa sleeper pulse,
     per scheme of ``SMALL_LOAD_SCHEMES``, with the linear elastodynamics of the bed (the tangent stiffness of
@@ -881,17 +900,9 @@ def small_load(path, schemes=SMALL_LOAD_SCHEMES):
         s = -(ds.probe_stress_yy.values[:, under] - ds.probe_stress_yy.values[0, under]) / load
         r = -modes.pulse_stress(ds.probe_x.values[under], ds.probe_y.values[under], ds.probe_time.values, 1.2, 0.25,
                                 0.01, load=load, start=0.005)[1].T / load
-        for j in range(3):
-            ax[j].plot(ds.probe_time.values * 1e3, s[:, j], color=f"C{k}", lw=1, label=label)
-        print("small load:", label, "peak / load", np.round(s.max(axis=0), 3), "reference at its probes",
-              np.round(r.max(axis=0), 3))
-    ax[0].set_ylabel("vertical stress / load")
-    ax[0].legend(fontsize=7)
-    fig.suptitle("A 10 Pa, 10 ms sleeper pulse on the ballast bed (x = 1.2 m) against the linear "
-                 "elastodynamics of its tangent stiffness", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+        _plot_sensors(ax, ds.probe_time.values, s, r, k, "small load: " + label)
+    _finish_histories(fig, ax, path, "A 10 Pa, 10 ms sleeper pulse on the ballast bed (x = 1.2 m) against the linear "
+                      "elastodynamics of its tangent stiffness")
 
 
 SMALL_LOAD_3D = {"grid.upper": [2.0, 0.4, 0.6], "time.end": 0.02, "time.outputs": 1, "boundary.y_upper.number": 1,
@@ -937,17 +948,9 @@ def small_load_3d(path, schemes=SMALL_LOAD_3D_SCHEMES):
                 ax[j].set_xlabel("t [ms]")
         s = -(ds.probe_stress_yy.values - ds.probe_stress_yy.values[0]) / load
         r = -box.pulse_stress(x, y, z, ds.probe_time.values[::4], rect, 0.01, load=load, start=0.005)[1].T / load
-        for j in range(3):
-            ax[j].plot(ds.probe_time.values * 1e3, s[:, j], color=f"C{k}", lw=1, label=label)
-        print("small load 3D:", label, "peak / load", np.round(s.max(axis=0), 3), "reference at its probes",
-              np.round(r.max(axis=0), 3))
-    ax[0].set_ylabel("vertical stress / load")
-    ax[0].legend(fontsize=7)
-    fig.suptitle("A 10 Pa, 10 ms sleeper pulse on the 3D piece (0.25 x 0.4 m sleeper between walls) against the "
-                 "linear elastodynamics of its tangent stiffness", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+        _plot_sensors(ax, ds.probe_time.values, s, r, k, "small load 3D: " + label)
+    _finish_histories(fig, ax, path, "A 10 Pa, 10 ms sleeper pulse on the 3D piece (0.25 x 0.4 m sleeper between walls) "
+                      "against the linear elastodynamics of its tangent stiffness")
 
 
 def small_load_edges(path, grids=((12, 16, 12), (24, 32, 24))):
