@@ -258,3 +258,34 @@ def test_small_sleeper_pulse_in_3d_follows_linear_elastodynamics(reference_3d, t
     rms = np.sqrt(np.mean((s - ref_v) ** 2, axis=0))
     assert np.all(rms < 0.20 * peak), (rms / peak)
     np.testing.assert_allclose(mean.max(axis=0), ref_m.max(axis=0), rtol=0.10)
+
+
+@pytest.mark.xfail(strict=True, reason="measured: at the top sensor's depth the two cells beside the sleeper's edge "
+                   "carry 0.131 and 0.760 of the load where the linear bed has 0.318 and 0.593; the vertical stress "
+                   "steps across the vertical plane through the edge, from the surface to the base, on 24 x 32 x 24 "
+                   "cells too (0.214/0.685 against 0.387/0.519), with the MC and van Leer limiters, first-order faces "
+                   "and constrained transport (docs/ballast.md, 'Why the top sensor misses')")
+def test_vertical_stress_beside_a_sleeper_edge_follows_linear_elastodynamics(tmp_path):
+    """A 0.3 x 0.3 m sleeper in the middle of a 0.6 x 0.4 x 0.6 m box (5 x 2.5 x 5 cm cells), 10 Pa, at the
+    load's peak (10 ms): 0.11 m down, the vertical stress of the two cells on either side of the plane
+    through the sleeper's edge is that of the linear bed to 0.1 of the load (the linear bed is smooth
+    there: 0.318 and 0.593)."""
+    from hertzflow.analysis.elastodynamics import BoxModes, bed_profile
+    from hertzflow.simulation import Simulation, run
+
+    size, rect = 0.6, [((0.15, 0.45), (0.15, 0.45))]
+    ds = run(EXAMPLES / "ballast_track_3d.toml",
+             {"grid.upper": [size, DEPTH, size], "grid.cells": [12, 16, 12], "time.end": START + DURATION / 2,
+              "time.outputs": 1, "boundary.y_upper.number": 1, "boundary.y_upper.first": size / 2,
+              "boundary.y_upper.width": 0.3, "boundary.y_upper.extent": [0.15, 0.45],
+              "boundary.y_upper.start": START, "boundary.y_upper.amplitude": LOAD, "output.probes": []},
+             output=tmp_path)
+    x, y, z = ds.x.values, ds.y.values, ds.z.values
+    jy, iz, edge = int(np.argmin(np.abs(y - 0.2875))), len(z) // 2, int(np.searchsorted(x, 0.15))
+    s = -(ds.stress_yy.isel(time=-1) - ds.stress_yy.isel(time=0)).values[edge - 1:edge + 1, jy, iz] / LOAD
+    eq = Simulation.from_case(EXAMPLES / "ballast_track_3d.toml", {"grid.cells": [4, 4, 4]}).eq
+    box = BoxModes(lambda h: bed_profile(eq, h, DEPTH), size, DEPTH, size, kmax=180.0)
+    ref = -box.pulse_stress(x[edge - 1:edge + 1], np.full(2, y[jy]), np.full(2, z[iz]), [START + DURATION / 2], rect,
+                            DURATION, load=LOAD, start=START)[1, :, 0] / LOAD
+    assert 0.25 < ref[0] < ref[1] < 0.7  # the linear bed: smooth across the edge
+    np.testing.assert_allclose(s, ref, atol=0.1)
