@@ -299,6 +299,7 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
         wc = _sl(wc, b, 1, n_pad[b] - 1)
     wb = scheme.well_balanced if eq.gravity_on else ()
     kinds = kinds or ((None, None),) * dim
+    surfaces = _surfaces(scheme, kinds)
     minus, plus = [], []
     for a in range(dim):
         wa = _crop(w, dim, a, 1, 1)
@@ -333,14 +334,14 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
             q = eq.to_conserved(_crop(w, dim, -1, ng, ng))
         return _positivity.divergence(
             eq, q, wc, minus, plus, pred, dt, dx,
-            lambda m, p: _face_divergence(eq, numflux, m, p, dx, surfaces=_surfaces(scheme, kinds)), kinds,
+            lambda m, p: _face_divergence(eq, numflux, m, p, dx, surfaces=surfaces), kinds,
             source=lambda qi: gravity_source(scheme, eq, qi, kinds, dx),
         )
     centre = eq.to_conserved(wc) + pred if scheme.constrained else None
     # held in memory: each face's flux components read them (XLA would recompute the cell stresses)
     bounds = materialize(_static_bounds(eq, w, dx, kinds)) if scheme.static_bound else None
     rhs = _face_divergence(eq, numflux, [m + pred for m in minus], [p + pred for p in plus], dx, centre=centre,
-                           bounds=bounds, surfaces=_surfaces(scheme, kinds))
+                           bounds=bounds, surfaces=surfaces)
     q_half = None
     if eq.gravity_on:
         q_half = eq.to_conserved(wc) + pred
@@ -494,7 +495,7 @@ def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral, carry, surface=(F
             lat = LIMITERS["minmod"](lat, rest)
             balance.append(jnp.where(applied, weight + lat, 0.0))
         balance = tuple(balance)
-    f = numflux(eq, ql, qr, a, balance=balance, **({"surface": surface} if any(surface) else {}))
+    f = numflux(eq, ql, qr, a, balance=balance, surface=surface)  # the acoustic flux: it takes both
     if any(surface):  # the loaded face's traction is the ghost side's: t*_R = t* + J/2 (upper), t*_L = t* - J/2
         side = jnp.where(at(0), 0.5, -0.5)
         for i in range(eq.dim):
