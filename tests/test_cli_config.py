@@ -37,6 +37,8 @@ BAD = [
     ("preparation.gravity_ramp=0.1", "preparation.gravity_ramp = 0.1: needs physics.gravity"),
     ("numerics.curl_cleaning=0.6", "numerics.curl_cleaning = 0.6"),
     ("numerics.curl_cleaning=0.1", "numerics.curl_cleaning = 0.1: cleans the distortion of the granular model in 2D"),
+    ("numerics.traction_dissipation=1.5", "numerics.traction_dissipation = 1.5"),
+    ("numerics.traction_dissipation=0.1", "numerics.traction_dissipation = 0.1: weighs the traction jump of the acoustic"),
 ]
 
 

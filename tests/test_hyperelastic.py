@@ -674,6 +674,29 @@ def test_acoustic_flux_free_surface():
     np.testing.assert_allclose(f[3], A[0, 0] * (-sxx / (2700.0 * 0.62 * c)), rtol=1e-6)  # A_xx u*
 
 
+@pytest.mark.parametrize("theta", [0.0, 0.01, 0.5])
+def test_acoustic_flux_traction_dissipation_weighs_the_traction_jump_of_the_face_velocity(theta):
+    """``numerics.traction_dissipation = theta``: between two states at rest with different tractions (a
+    sheared, compacted state beside a less compacted one) the face velocity is ``theta`` times Godunov's
+    ``(t_R - t_L) / (Z_L + Z_R)``, in both components, so mass and distortion fluxes scale by ``theta``;
+    the face traction, the mean of the two, is unchanged."""
+    import dataclasses
+
+    from hertzflow.numerics.fluxes import FLUXES
+
+    eq = Hyperelastic(material=granular(), gravity=(0.0, 0.0), dim=2)
+    AL, AR = np.array([[1.02, 0.03], [0.01, 0.99]]), np.array([[1.005, -0.01], [0.0, 1.0]])
+    ql, qr = (_state(eq, 0.6 * np.linalg.det(A), A)[:, None] for A in (AL, AR))
+    tl, tr = _traction_x(eq, 0.6 * np.linalg.det(AL), AL), _traction_x(eq, 0.6 * np.linalg.det(AR), AR)
+    assert np.all(np.abs(tr - tl) > 0.05 * np.abs(tl).max())
+    one = np.asarray(FLUXES["acoustic"](eq, ql, qr, 0))[:, 0]
+    f = np.asarray(FLUXES["acoustic"](dataclasses.replace(eq, traction_dissipation=theta), ql, qr, 0))[:, 0]
+    z = float(ql[0, 0] + qr[0, 0]) * max(float(eq.wave_speed(ql, 0)[0]), float(eq.wave_speed(qr, 0)[0]))
+    np.testing.assert_allclose(one[0] / float(qr[0, 0] if one[0] < 0 else ql[0, 0]), (tr - tl)[0] / z, rtol=1e-9)
+    np.testing.assert_allclose(f[[0, 3, 4, 5, 6]], theta * one[[0, 3, 4, 5, 6]], rtol=1e-9, atol=1e-300)
+    np.testing.assert_allclose(f[1:3], one[1:3], rtol=1e-12)  # at rest: -t*, whatever theta
+
+
 def test_acoustic_flux_converges_on_the_1d_riemann_problem():
     """The paper's Riemann problem (a shock into loose grains, a rarefaction into compacted ones) with the
     granular model: the acoustic flux converges to the exact solution at first order and is as accurate as

@@ -59,6 +59,7 @@ def build_equations(cfg: C.CaseConfig):
             relaxation=r.model, relaxation_time=float(r.time), yield_strain=float(ys or 0.0),
             loose_relaxation=bool(r.loose_grains), loose_time=float(r.loose_time),
             gpr=cfg.numerics.distortion == "gpr", surface_distortion=cfg.numerics.surface_distortion,
+            traction_dissipation=float(cfg.numerics.traction_dissipation),
         )
     return CompactionEuler(
         material=build_material(cfg),

@@ -88,6 +88,8 @@ class Hyperelastic:
     #: the distortion flux of the acoustic flux across a face between grains in contact and loose
     #: grains or vacuum: "donor" (upwind by ``u*``, as mass and momentum) or "contact" (``numerics.surface_distortion``)
     surface_distortion: str = static("donor")
+    #: weight ``theta`` of the traction jump in the acoustic flux's face velocity (``numerics.traction_dissipation``)
+    traction_dissipation: float = static(1.0)
 
     energy = "barotropic"
     full = False
@@ -370,6 +372,13 @@ class Hyperelastic:
         would make them (docs/ballast.md, "Why"); in a wave the cells' momentum residual makes ``J``
         the larger, and the flux hardly changes.  ``t*`` keeps the reconstructed tractions.
 
+        ``traction_dissipation`` (``theta``, ``numerics.traction_dissipation``): ``u*`` takes ``theta (t_R -
+        t_L)``, as low-Mach fixes of Roe's flux scale its pressure jump (e.g. Rieper, J. Comput. Phys. 230
+        (2011)).  The jump term moves the faces of a bed at rest wherever the reconstructed traction is not
+        continuous (at a load's edge, at clipped extrema), and a slowly loaded bed creeps until its columns
+        carry no shear; ``theta < 1`` slows that creep by ``theta`` and damps odd-even modes by as much
+        (docs/ballast.md, "The traction weight").
+
         ``surface``: ``(lower, upper)``, whether the first / last face along ``axis`` is a loaded boundary
         (a ``pressure`` or ``sleepers`` face, whose ghost is the load or the vacuum above a free
         surface).  Such a face is the grains' surface fixed at the grid face, for small displacements:
@@ -410,6 +419,8 @@ class Hyperelastic:
         if bound is not None:  # numerics.static_bound: no more than the jump beyond the static balance
             J, on = bound
             jumps = [jnp.where(on, minmod(jumps[i], J[i]), jumps[i]) for i in range(d)]
+        if self.traction_dissipation != 1.0:  # numerics.traction_dissipation
+            jumps = [self.traction_dissipation * j for j in jumps]
         us = [wL * uL[i] + wR * uR[i] + jnp.where(ok, jumps[i] / safe, 0.0) for i in range(d)]
         ts = [wR * tL[i] + wL * tR[i] + ZL * wR * (uR[i] - uL[i]) for i in range(d)]
         if balance is not None:  # (t*_L + t*_R) / 2

@@ -167,6 +167,13 @@ class NumericsConfig(_Strict):
         "does not creep where the limiter clips the stress's extrema (docs/ballast.md); computed in one pass "
         "(no strips)",
     )
+    traction_dissipation: Annotated[float, Field(ge=0, le=1)] = Field(
+        1.0,
+        description="granular model with flux = 'acoustic': weight theta of the traction jump in the face velocity, "
+        "u* = (Z_L u_L + Z_R u_R + theta (t_R - t_L)) / (Z_L + Z_R) (1: Godunov's acoustic solver); theta < 1 slows "
+        "the creep of a bed under a static load by theta, and damps odd-even modes by as much (0: not at all; "
+        "docs/ballast.md, 'The traction weight')",
+    )
     surface_distortion: Literal["donor", "contact"] = Field(
         "donor",
         description="granular model, flux = 'acoustic': the distortion carried across a face between grains in "
@@ -569,6 +576,10 @@ class CaseConfig(_Strict):
                 raise ValueError("numerics.static_bound = true: bounds the traction jump of the acoustic flux on "
                                  "MUSCL-Hancock faces; needs material.model = 'granular', 2 or 3 grid axes, "
                                  "numerics.flux = 'acoustic', reconstruction = 'muscl-hancock' and positivity = false")
+        if self.numerics.traction_dissipation != 1.0 and not (
+                isinstance(self.material, GranularMaterialConfig) and self.numerics.flux == "acoustic"):
+            raise ValueError(f"numerics.traction_dissipation = {self.numerics.traction_dissipation}: weighs the traction "
+                             "jump of the acoustic flux; needs material.model = 'granular' and numerics.flux = 'acoustic'")
         if self.physics.gravity and len(self.physics.gravity) != d:
             raise ValueError(f"physics.gravity = {self.physics.gravity}: needs {d} component(s), one per axis")
         gas = isinstance(self.material, IdealGasMaterialConfig)
