@@ -173,6 +173,99 @@ def test_bed_response_is_linear_in_a_small_sleeper_load(small_pulse, tmp_path):
         np.testing.assert_allclose(on(t, t1, s1) * (LOAD / 1e-2), s, atol=0.06 * LOAD)
 
 
+# -- the sleeper's edge: a 0.3 m sleeper at x = 1.2 m, its edges on cell faces of every grid below -------
+
+EDGE_WIDTH, EDGE = 0.3, SLEEPER - 0.15
+
+
+def _edge_field(tmp_path, cells, end, duration, **over):
+    """The 2D case with one 0.3 m sleeper under a 10 Pa half-sine of ``duration`` from 5 ms: the change of
+    ``-sigma_yy`` and ``sigma_xy`` over the load, at ``end``, divided by the load, with the cell centres."""
+    from hertzflow.simulation import run
+
+    ds = run(EXAMPLES / "ballast_track_2d.toml",
+             {"grid.cells": list(cells), "time.end": end, "time.outputs": 1, "boundary.y_upper.first": SLEEPER,
+              "boundary.y_upper.width": EDGE_WIDTH, "boundary.y_upper.number": 1,
+              "boundary.y_upper.duration": duration, "boundary.y_upper.count": 1,
+              "boundary.y_upper.amplitude": LOAD, "output.probes": [], **over}, output=tmp_path)
+    change = lambda v: (ds[v].isel(time=-1) - ds[v].isel(time=0)).values / LOAD  # noqa: E731
+    return ds.x.values, ds.y.values, -change("stress_yy"), change("stress_xy")
+
+
+def _at_depth(field, y, depth):
+    """A field's column values at ``depth`` below the surface, linear between the two rows around it."""
+    h = 0.4 - depth
+    j = int(np.searchsorted(y, h)) - 1
+    w = (h - y[j]) / (y[j + 1] - y[j])
+    return (1.0 - w) * field[:, j] + w * field[:, j + 1]
+
+
+@pytest.mark.slow
+def test_step_beside_a_sleeper_edge_shrinks_with_the_grid_in_2d(tmp_path):
+    """Under the 10 ms, 10 Pa pulse the model's vertical stress steps across the plane of the sleeper's
+    edge where the linear bed is smooth (the 3D xfail below), but the step converges: at the pulse's peak
+    the load missing outside the edge (the linear bed's ``int sigma_yy dx`` over the 0.6 m beside it, less
+    the model's) falls with every halving of the cells, 0.11 m down by more than 1.4 times (measured
+    0.0096, 0.0060, 0.0033 load x m on 132 x 16, 264 x 32, 528 x 64; 0.0024 on 1056 x 128) and 0.21 m
+    down by more than 2.5 times (0.0093, 0.0032, 0.0010); and on 528 x 64 the two cells beside the
+    edge are within 0.05 of the load of the linear bed 0.21 m down (measured 0.388/0.486 against
+    0.406/0.445; on 1056 x 128 within 0.1 at 0.11 m: 0.396/0.583 against 0.457/0.496).  About 2 minutes
+    here (docs/ballast.md, "The step beside a sleeper's edge")."""
+    from hertzflow.analysis.elastodynamics import LayerModes, bed_profile
+    from hertzflow.simulation import Simulation
+
+    eq = Simulation.from_case(EXAMPLES / "ballast_track_2d.toml", {"grid.cells": [8, 4]}).eq
+    fine = LayerModes(lambda h: bed_profile(eq, h, DEPTH), LENGTH, DEPTH, elements=96, modes=1600)
+    deficits, beside = [], None
+    for k in range(3):
+        x, y, syy, _ = _edge_field(tmp_path / str(k), (132 << k, 16 << k), START + DURATION / 2, DURATION)
+        out = np.flatnonzero((x > EDGE - 0.6) & (x < EDGE))
+        row = []
+        for depth in (0.11, 0.21):
+            m = _at_depth(syy, y, depth)
+            pts = np.r_[x[out], x[out[-1] + 1]]
+            ref = -fine.pulse_stress(pts, np.full(len(pts), 0.4 - depth), [START + DURATION / 2], SLEEPER,
+                                     EDGE_WIDTH, DURATION, load=1.0, start=START)[1, :, 0]
+            row.append((ref[:-1].sum() - m[out].sum()) * (x[1] - x[0]))
+            beside = (m[out[-1]:out[-1] + 2], ref[-2:])
+        deficits.append(row)
+    d = np.array(deficits)
+    assert np.all(d > 0), d
+    assert np.all(d[:-1, 0] / d[1:, 0] > 1.4) and np.all(d[:-1, 1] / d[1:, 1] > 2.5), d
+    np.testing.assert_allclose(*beside, atol=0.05)  # 528 x 64, 0.21 m down
+
+
+SLOW = 0.2  # s: a half-sine 20 times the layer's first vertical period, static at its peak
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("theta", [
+    pytest.param(1.0, marks=pytest.mark.xfail(strict=True, reason="measured: on the plane of the edge the shear "
+                 "stress is -0.008, -0.009, -0.010 of the load at 0.11, 0.21, 0.34 m (the linear bed: -0.206, "
+                 "-0.152, -0.110): the loaded column has crept down past its neighbour, which carries 0.004 of "
+                 "the load (linear: 0.358); a column down to the base, as at 100 kPa (tests/test_ballast.py)")),
+    0.003])
+def test_small_slow_load_is_held_by_shear_on_the_plane_of_the_sleepers_edge(tmp_path, theta):
+    """A 10 Pa sleeper load applied over 0.2 s (132 x 16 cells, about 30 s): at its peak the bed is the
+    static linear layer, and the shear stress on the plane of the sleeper's edge (the mean of the two
+    cells beside it) is the layer's to 15 % at 0.11, 0.21 and 0.34 m.  The Godunov face velocity creeps
+    the bed where the traction jumps (the edge), until its columns hold no shear (``theta = 1``, the
+    default); ``numerics.traction_dissipation = 0.003`` slows that creep 300 times, and the shear holds
+    (measured -0.205, -0.163, -0.108 against -0.206, -0.152, -0.110; with 0.01: -0.200, -0.151, -0.082,
+    with 0.1: -0.074, -0.070, -0.052; docs/ballast.md, "The traction weight")."""
+    from hertzflow.analysis.elastodynamics import LayerModes, bed_profile
+    from hertzflow.simulation import Simulation
+
+    x, y, _, sxy = _edge_field(tmp_path, (132, 16), START + SLOW / 2, SLOW, **{"numerics.traction_dissipation": theta})
+    eq = Simulation.from_case(EXAMPLES / "ballast_track_2d.toml", {"grid.cells": [8, 4]}).eq
+    layer = LayerModes(lambda h: bed_profile(eq, h, DEPTH), LENGTH, DEPTH)
+    i = int(np.searchsorted(x, EDGE))  # the first cell inside
+    for depth in (0.11, 0.21, 0.34):
+        m = _at_depth(sxy, y, depth)[i - 1:i + 1].mean()
+        ref = layer.static_stress(x[i - 1:i + 1], np.full(2, 0.4 - depth), SLEEPER, EDGE_WIDTH)[2].mean()
+        np.testing.assert_allclose(m, ref, rtol=0.15, err_msg=f"{depth} m")
+
+
 # -- 3D: the small track piece of tests/test_ballast.py -----------------------------------------------
 
 PIECE, SLEEPER3, ACROSS = (2.0, 0.4, 0.6), 0.6, (0.1, 0.5)  # m: the piece, sleeper 1's centre, its extent in z
@@ -262,9 +355,10 @@ def test_small_sleeper_pulse_in_3d_follows_linear_elastodynamics(reference_3d, t
 
 @pytest.mark.xfail(strict=True, reason="measured: at the top sensor's depth the two cells beside the sleeper's edge "
                    "carry 0.131 and 0.760 of the load where the linear bed has 0.318 and 0.593; the vertical stress "
-                   "steps across the vertical plane through the edge, from the surface to the base, on 24 x 32 x 24 "
-                   "cells too (0.214/0.685 against 0.387/0.519), with the MC and van Leer limiters, first-order faces "
-                   "and constrained transport (docs/ballast.md, 'Why the top sensor misses')")
+                   "steps across the vertical plane through the edge, with the MC and van Leer limiters, first-order "
+                   "faces and constrained transport; the step converges, slowly: 0.205/0.713 (linear 0.390/0.535) on "
+                   "24 x 32 x 24 and 0.303/0.638 (0.426/0.499) on 48 x 64 x 48 at 0.11 m, and the 2D track is within "
+                   "0.1 on 1056 x 128 (the slow test above; docs/ballast.md, 'The step beside a sleeper's edge')")
 def test_vertical_stress_beside_a_sleeper_edge_follows_linear_elastodynamics(tmp_path):
     """A 0.3 x 0.3 m sleeper in the middle of a 0.6 x 0.4 x 0.6 m box (5 x 2.5 x 5 cm cells), 10 Pa, at the
     load's peak (10 ms): 0.11 m down, the vertical stress of the two cells on either side of the plane
