@@ -411,6 +411,20 @@ def _slow_sleeper_stress(tmp_path, over=None):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("theta", [0.003, 0.01, 0.03])
+def test_first_order_faces_with_a_small_traction_weight_spread_a_slow_load_on_the_case_grid(tmp_path, theta):
+    """The claim of the xfail above on its own 132 x 16 grid: the first-order balanced acoustic faces
+    (``reconstruction = "godunov"``, ``lateral_balance``) with ``numerics.traction_dissipation`` of
+    0.003-0.03 spread the slow load as the elastic layer, to 15 %.  Measured, over the layer at 0.11, 0.21,
+    0.34 m: 0.918, 0.988, 1.026 (0.003), 0.914, 0.991, 1.051 (0.01), 0.917, 0.993, 1.072 (0.03); with
+    ``theta = 1`` 1.062, 1.238, 1.367, and MUSCL-Hancock with 0.01 0.93, 1.02, 1.22 (docs/ballast.md,
+    "The traction weight").  About 30 s each."""
+    sv, layer = _slow_sleeper_stress(tmp_path, {"numerics.reconstruction": "godunov",
+                                                "numerics.traction_dissipation": theta})
+    np.testing.assert_allclose(sv, layer, rtol=0.15)
+
+
+@pytest.mark.slow
 def test_first_order_balanced_faces_on_a_fine_grid_spread_a_slow_load_as_an_elastic_layer(tmp_path):
     """The model meets the claim of the test above where its scheme does not: with the first-order
     balanced acoustic faces (``reconstruction = "godunov"``, ``lateral_balance``) on 528 x 64 cells
