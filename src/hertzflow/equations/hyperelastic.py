@@ -373,8 +373,8 @@ class Hyperelastic:
         the larger, and the flux hardly changes.  ``t*`` keeps the reconstructed tractions.
 
         ``traction_dissipation`` (``theta``, ``numerics.traction_dissipation``): ``u*`` takes ``theta (t_R -
-        t_L)``, as low-Mach fixes of Roe's flux scale its pressure jump (e.g. Rieper, J. Comput. Phys. 230
-        (2011)).  The jump term moves the faces of a bed at rest wherever the reconstructed traction is not
+        t_L)``: the static limit is this solver's low-Mach problem (Dellacherie, J. Comput. Phys. 229 (2010);
+        Rieper, J. Comput. Phys. 230 (2011), whose fixes scale a jump term of the face flux).  The jump term moves the faces of a bed at rest wherever the reconstructed traction is not
         continuous (at a load's edge, at clipped extrema), and a slowly loaded bed creeps until its columns
         carry no shear; ``theta < 1`` slows that creep by ``theta`` and damps odd-even modes by as much
         (docs/ballast.md, "The traction weight").
