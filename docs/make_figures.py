@@ -64,6 +64,8 @@ def main():
     small_load(FIG / "ballast_small_load.png")
     small_load_3d(FIG / "ballast_small_load_3d.png")
     small_load_edges(FIG / "ballast_small_load_edges.png")
+    edge_convergence_2d(FIG / "ballast_edge_convergence.png")
+    traction_weight(FIG / "ballast_traction_weight.png")
     deposits()
 
 
@@ -1011,6 +1013,106 @@ def small_load_edges(path, grids=((12, 16, 12), (24, 32, 24))):
     ax[0].legend(fontsize=7)
     fig.suptitle("10 Pa on a 0.3 x 0.3 m sleeper, at 10 ms: vertical stress / load of hertzflow (colour, white "
                  "contours 0.2-0.8) and of the linear elastodynamics of the bed (black dashed)", fontsize=9)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _edge_run(cells, end, duration, **over):
+    """The 2D track with one 0.3 m sleeper at x = 1.2 m (edges on cell faces) under a 10 Pa half-sine of
+    ``duration`` from 5 ms: ``x, y, -delta sigma_yy / load, delta sigma_xy / load`` at ``end``."""
+    over = {"grid.cells": list(cells), "time.end": end, "time.outputs": 1, "boundary.y_upper.first": 1.2,
+            "boundary.y_upper.width": 0.3, "boundary.y_upper.number": 1, "boundary.y_upper.duration": duration,
+            "boundary.y_upper.count": 1, "boundary.y_upper.amplitude": 10.0, "output.probes": [], **over}
+    with tempfile.TemporaryDirectory() as tmp:
+        ds = run(ROOT / "examples" / "ballast_track_2d.toml", over, output=tmp).load()
+    change = lambda v: (ds[v].isel(time=-1) - ds[v].isel(time=0)).values / 10.0  # noqa: E731
+    return ds.x.values, ds.y.values, -change("stress_yy"), change("stress_xy")
+
+
+def _edge_axes(plt, n):
+    fig, ax = plt.subplots(1, n, figsize=(5.2 * n, 4.4), constrained_layout=True)
+    for a in ax:
+        a.axvspan(1.05, 1.35, color="0.92")
+        a.set(xlim=(0.6, 1.3), xlabel="x [m] (sleeper shaded; its edge at 1.05 m)")
+    return fig, ax
+
+
+def _edge_row(field, y, depth):
+    h = 0.4 - depth
+    j = int(np.searchsorted(y, h)) - 1
+    w = (h - y[j]) / (y[j + 1] - y[j])
+    return (1.0 - w) * field[:, j] + w * field[:, j + 1]
+
+
+def edge_convergence_2d(path, grids=((132, 16), (264, 32), (528, 64), (1056, 128))):
+    """docs/ballast.md, "The step beside a sleeper's edge": the 2D track under a 10 Pa, 10 ms pulse on a
+    0.3 m sleeper, at the load's peak: the vertical stress across the sleeper's edge 0.11 and 0.21 m down on
+    four grids against ``LayerModes``.  About 8 minutes (5 of them for 1056 x 128)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hertzflow.analysis.elastodynamics import LayerModes, bed_profile
+    from hertzflow.simulation import Simulation
+
+    eq = Simulation.from_case(ROOT / "examples" / "ballast_track_2d.toml", {"grid.cells": [8, 4]}).eq
+    layer = LayerModes(lambda h: bed_profile(eq, h, 0.4), 6.6, 0.4, elements=96, modes=1600)
+    fig, ax = _edge_axes(plt, 2)
+    xs = np.linspace(0.6, 1.3, 141)
+    for k, cells in enumerate(grids):
+        x, y, syy, _ = _edge_run(cells, 0.01, 0.01)
+        for a, depth in zip(ax, (0.11, 0.21)):
+            a.step(x, _edge_row(syy, y, depth), where="mid", color=f"C{k}", label=f"hertzflow {cells[0]} x {cells[1]}")
+    for a, depth in zip(ax, (0.11, 0.21)):
+        ref = -layer.pulse_stress(xs, np.full(len(xs), 0.4 - depth), [0.01], 1.2, 0.3, 0.01, start=0.005)[1, :, 0]
+        a.plot(xs, ref, "k--", lw=1.2, label="linear elastodynamics")
+        a.set(ylabel="vertical stress / load", title=f"{depth} m deep, at the load's peak (10 ms)")
+    ax[0].legend(fontsize=8)
+    fig.suptitle("10 Pa, 10 ms on a 0.3 m sleeper (2D track): the step beside the edge shrinks with the grid", fontsize=10)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+TRACTION_WEIGHTS = {
+    "MUSCL-Hancock, theta = 1 (the default)": {},
+    "MUSCL-Hancock, theta = 0.01": {"numerics.traction_dissipation": 0.01},
+    "MUSCL-Hancock, theta = 0.003": {"numerics.traction_dissipation": 0.003},
+    "first order, lateral balance, theta = 1": {"numerics.reconstruction": "godunov"},
+    "first order, lateral balance, theta = 0.01": {"numerics.reconstruction": "godunov",
+                                                   "numerics.traction_dissipation": 0.01},
+}
+
+
+def traction_weight(path, schemes=TRACTION_WEIGHTS):
+    """docs/ballast.md, "The traction weight": a 10 Pa load over 0.2 s on a 0.3 m sleeper (132 x 16), at its
+    peak: the vertical stress and the shear stress across the sleeper's edge, 0.11 and 0.21 m down, against
+    the static linear layer (``LayerModes.static_stress``).  About 3 minutes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hertzflow.analysis.elastodynamics import LayerModes, bed_profile
+    from hertzflow.simulation import Simulation
+
+    eq = Simulation.from_case(ROOT / "examples" / "ballast_track_2d.toml", {"grid.cells": [8, 4]}).eq
+    layer = LayerModes(lambda h: bed_profile(eq, h, 0.4), 6.6, 0.4)
+    fig, ax = _edge_axes(plt, 4)
+    xs = np.linspace(0.6, 1.3, 141)
+    for k, (label, over) in enumerate(schemes.items()):
+        x, y, syy, sxy = _edge_run((132, 16), 0.105, 0.2, **over)
+        for m, (field, depth) in enumerate(((syy, 0.11), (syy, 0.21), (sxy, 0.11), (sxy, 0.21))):
+            ax[m].step(x, _edge_row(field, y, depth), where="mid", color=f"C{k}", label=label)
+    for m, depth in enumerate((0.11, 0.21)):
+        ref = layer.static_stress(xs, np.full(len(xs), 0.4 - depth), 1.2, 0.3)
+        ax[m].plot(xs, -ref[1], "k--", lw=1.2, label="static linear layer")
+        ax[2 + m].plot(xs, ref[2], "k--", lw=1.2, label="static linear layer")
+        ax[m].set(ylabel="vertical stress / load", title=f"vertical stress, {depth} m deep")
+        ax[2 + m].set(ylabel="shear stress / load", title=f"shear stress, {depth} m deep")
+    ax[0].legend(fontsize=7)
+    fig.suptitle("10 Pa over 0.2 s on a 0.3 m sleeper (2D track, 132 x 16), at its peak: the default creeps into "
+                 "a column; first-order faces with a small traction weight follow the static layer", fontsize=10)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

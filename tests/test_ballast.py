@@ -383,7 +383,8 @@ def test_3d_sleeper_load_spreads_as_a_strip_between_walls(tmp_path):
                    "balance: 92, 82, 71 % on 132 x 16 and 86, 73, 61 % on 264 x 32, and on 528 x 64 within 15 % of "
                    "the layer (the slow test below): the model passes, the scheme on this grid does not; a 10 Pa "
                    "load comes down as the same column, so it is the scheme's creep, not the Hertz law "
-                   "(tests/test_elastodynamics.py; numerics.traction_dissipation = 0.003 holds its shear) "
+                   "(tests/test_elastodynamics.py; first-order faces with numerics.traction_dissipation = 0.01 meet this "
+                   "claim, the slow test below) "
                    "(docs/ballast.md, 'Why' and 'Small loads')")
 def test_slow_sleeper_load_spreads_as_an_elastic_layer(tmp_path):
     """One sleeper, loaded by a slow half-sine (0.2 s, 20 times the layer's first vertical period): at the
