@@ -55,7 +55,7 @@ import numpy as np
 
 from ..materials import thermo
 from ..materials.granular import determinant, shear_strain_squared
-from ..numerics.fluxes import paired
+from ..numerics.fluxes import face_at, paired
 from ..numerics.reconstruction import minmod
 from ..pytree import pytree_dataclass, static
 from ..xla import materialize
@@ -430,9 +430,9 @@ class Hyperelastic:
         lower = upper = None
         if surface is not None and any(surface):  # a loaded boundary face: the interior is the donor
             n_f = un.shape[axis]
-            at = lambda k: (jnp.arange(n_f) == k).reshape([-1 if b == axis else 1 for b in range(d)])  # noqa: E731
             no = jnp.zeros((), bool)
-            lower, upper = (at(0) if surface[0] else no), (at(n_f - 1) if surface[1] else no)
+            lower = face_at(n_f, axis, d, 0) if surface[0] else no
+            upper = face_at(n_f, axis, d, n_f - 1) if surface[1] else no
             left = (left | upper) & ~lower
 
         def donor(a, b):

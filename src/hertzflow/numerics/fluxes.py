@@ -14,6 +14,12 @@ FLUXES: dict = {}
 register_flux = registrar(FLUXES)
 
 
+def face_at(n_f, axis, dim, k):
+    """Mask of face ``k`` of the ``n_f`` faces along ``axis`` of a ``dim``-dimensional face array,
+    shaped to broadcast against it (boundary faces: ``k = 0`` and ``n_f - 1``)."""
+    return (jnp.arange(n_f) == k).reshape([-1 if b == axis else 1 for b in range(dim)])
+
+
 def paired(fn, ql, qr):
     """``(fn(ql), fn(qr))`` from one evaluation of ``fn`` on both states side by side.
 

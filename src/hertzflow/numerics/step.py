@@ -22,7 +22,7 @@ from .boundaries import pad
 from . import positivity as _positivity
 from . import well_balanced as _wb
 from ..xla import materialize
-from .fluxes import FLUXES, paired
+from .fluxes import FLUXES, face_at, paired
 from .reconstruction import LIMITERS
 
 
@@ -468,7 +468,7 @@ def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral, carry, surface=(F
     """
     g = eq.gravity[a]
     n_f = ql.shape[a + 1]
-    at = lambda k: (jnp.arange(n_f) == k).reshape([-1 if b == a else 1 for b in range(ql.ndim - 1)])  # noqa: E731
+    at = functools.partial(face_at, n_f, a, ql.ndim - 1)
     lower, upper = (k in MIRRORING for k in kinds)
     wall = (at(0) & lower) | (at(n_f - 1) & upper)
     edge = (at(0) & surface[0]) | (at(n_f - 1) & surface[1])  # loaded boundary faces
