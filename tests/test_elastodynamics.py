@@ -245,7 +245,7 @@ SLOW = 0.2  # s: a half-sine 20 times the layer's first vertical period, static 
                  "-0.152): the loaded column has crept down past its neighbour, which carries 0.004 of the load "
                  "(linear: 0.358); a column down to the base, as at 100 kPa (tests/test_ballast.py)")),
     pytest.param({"numerics.reconstruction": "godunov", "numerics.traction_dissipation": 0.01}, id="first-order-0.01")])
-def test_small_slow_sleeper_load_spreads_as_the_static_linear_layer(tmp_path, over):
+def test_small_slow_sleeper_load_spreads_as_the_static_linear_layer(tmp_path, over, reference):
     """A 10 Pa load on a 0.3 m sleeper applied over 0.2 s (132 x 16 cells, about 30 s): at its peak the bed is
     the static linear layer.  Within 0.6 m of the sleeper's centre, 0.11 and 0.21 m down, the vertical
     stress is the layer's to 0.09 of the load (rms), and the shear on the plane of the sleeper's edge (the
@@ -255,16 +255,11 @@ def test_small_slow_sleeper_load_spreads_as_the_static_linear_layer(tmp_path, ov
     -0.175 against -0.206 and -0.152 (the same faces with the weight 1: rms 0.139 and 0.163; MUSCL-Hancock
     with 0.01: 0.102 and 0.070, and with 0.003 0.205, from a disturbance 0.5-0.8 m from the sleeper;
     docs/ballast.md, "The traction weight")."""
-    from hertzflow.analysis.elastodynamics import LayerModes, bed_profile
-    from hertzflow.simulation import Simulation
-
     x, y, syy, sxy = _edge_field(tmp_path, (132, 16), START + SLOW / 2, SLOW, **over)
-    eq = Simulation.from_case(EXAMPLES / "ballast_track_2d.toml", {"grid.cells": [8, 4]}).eq
-    layer = LayerModes(lambda h: bed_profile(eq, h, DEPTH), LENGTH, DEPTH)
     near = np.abs(x - SLEEPER) < 0.6
     i = int(np.searchsorted(x, EDGE))  # the first cell inside
     for depth in (0.11, 0.21):
-        ref = layer.static_stress(x[near], np.full(int(near.sum()), 0.4 - depth), SLEEPER, EDGE_WIDTH)
+        ref = reference.static_stress(x[near], np.full(int(near.sum()), 0.4 - depth), SLEEPER, EDGE_WIDTH)
         rms = np.sqrt(np.mean((_at_depth(syy, y, depth)[near] + ref[1]) ** 2))
         assert rms < 0.09, (depth, rms)
         k = i - int(np.argmax(near))

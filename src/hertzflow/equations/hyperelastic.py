@@ -374,10 +374,11 @@ class Hyperelastic:
 
         ``traction_dissipation`` (``theta``, ``numerics.traction_dissipation``): ``u*`` takes ``theta (t_R -
         t_L)``: the static limit is this solver's low-Mach problem (Dellacherie, J. Comput. Phys. 229 (2010);
-        Rieper, J. Comput. Phys. 230 (2011), whose fixes scale a jump term of the face flux).  The jump term moves the faces of a bed at rest wherever the reconstructed traction is not
-        continuous (at a load's edge, at clipped extrema), and a slowly loaded bed creeps until its columns
-        carry no shear; ``theta < 1`` slows that creep by ``theta`` and damps odd-even modes by as much
-        (docs/ballast.md, "The traction weight").
+        Rieper, J. Comput. Phys. 230 (2011), whose fixes scale a jump term of the face flux).  The jump term
+        moves the faces of a bed at rest wherever the reconstructed traction is not continuous (at a load's
+        edge, at clipped extrema), and a slowly loaded bed creeps until its columns carry no shear;
+        ``theta < 1`` slows that creep by ``theta`` and damps odd-even modes by as much (docs/ballast.md,
+        "The traction weight").
 
         ``surface``: ``(lower, upper)``, whether the first / last face along ``axis`` is a loaded boundary
         (a ``pressure`` or ``sleepers`` face, whose ghost is the load or the vacuum above a free
