@@ -51,6 +51,7 @@ nav:
       - shear_band_2d: examples/shear_band_2d.md
       - simple_wave_1d: examples/simple_wave_1d.md
       - slump_ballast_2d: examples/slump_ballast_2d.md
+      - slump_dilatancy_2d: examples/slump_dilatancy_2d.md
       - slump_study_2d: examples/slump_study_2d.md
       - sod: examples/sod.md
       - wave_speed_1d: examples/wave_speed_1d.md

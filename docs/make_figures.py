@@ -59,6 +59,7 @@ def main():
     lateral_balance(FIG / "lateral_balance.png")
     collapse_first_order(FIG / "collapse_first_order.png")
     slump(FIG / "slump_ballast.png")
+    slump_dilatancy(FIG / "slump_dilatancy.png")
     heaps_on_slump_faces(FIG / "heaps_on_slump_faces.png")
     heaps_first_order(FIG / "heaps_first_order.png")
     ballast_tracks(FIG / "ballast_vertical_stress.png")
@@ -694,6 +695,74 @@ def slump(path, runs=None):
               f"| {row(repose.mohr_coulomb_slope(peak, f.lateral_ratio), '{:.1f}')} |")
     _flank_figure(fig, ax[:2], path, "flank angle [deg]", "mass out of contact (alpha < alpha_c0/2) / total",
                   "slump_ballast_2d: a low block (a = 0.5), first-order balanced faces", 8)
+
+
+def slump_dilatancy(path, runs=None, end=4.0, shown="psi 15, zeta_max 0.5"):
+    """The slump of ``slump_ballast_2d`` with the plastic dilatancy of the yield relaxation: the variants of
+    ``examples/slump_dilatancy_2d.toml`` to ``end`` on 96 x 24; flank angle against time, the flank's stress
+    (``repose.flank_stress``) and the plastic dilation at the end of variant ``shown`` (docs/piles.md, "Plastic dilatancy on the
+    slump"; about 10 minutes on 2 cores).  ``runs``: the datasets by variant name, if already computed."""
+    import matplotlib.pyplot as plt
+
+    from hertzflow.analysis import repose
+    from hertzflow.analysis.hyperbolicity import stress_ratio_peak
+    from hertzflow.simulation import Simulation
+    from hertzflow.studies import piles
+
+    _, variants = piles.load(ROOT / "examples" / "slump_dilatancy_2d.toml", [f"time.end={end}", f"time.outputs={int(10 * end)}"])
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4))
+    print("| variant | flank over the last second [deg] | `K`, 3-6 / 6-12 cells | `tau/sigma_n`, 3-6 / 6-12 cells "
+          "| plastic dilation: grains' mean / max | grains' rms speed at the end [mm/s] |")
+    print("|---|---|---|---|---|---|")
+    last = None
+    for name, cfg in variants:
+        sim = Simulation.from_case(cfg)
+        if runs is not None and name in runs:
+            ds = runs[name]
+        else:
+            with tempfile.TemporaryDirectory() as tmp:
+                ds = sim.run(output=tmp, progress=False, figures=False).load()
+        t = ds.time.values
+        level = 0.5 * float(ds.attrs["critical_volume_fraction"])
+        angle = np.array([repose.angle_of_repose(*repose.deposit(ds, 1, [0.0], level, time=k)).angle
+                          for k in range(len(t))])
+        cell = float(ds.y.values[1] - ds.y.values[0])
+        fs = repose.flank_stress(ds, level, [(3 * cell, 6 * cell), (6 * cell, 12 * cell)], time=-1,
+                                 peak=stress_ratio_peak(sim.eq.material)[0])
+        grains = ds.volume_fraction.isel(time=-1).values > level
+        z = ds.plastic_dilation.isel(time=-1).values[grains] if "plastic_dilation" in ds else np.zeros(1)
+        tail = angle[t >= t[-1] - 1.0 - 1e-9]
+        print(f"| {name} | {np.nanmin(tail):.1f}-{np.nanmax(tail):.1f} | {fs.lateral_ratio[0]:.2f} / "
+              f"{fs.lateral_ratio[1]:.2f} | {fs.shear_ratio[0]:.3f} / {fs.shear_ratio[1]:.3f} | {z.mean():.3f} / "
+              f"{z.max():.3f} | {1e3 * _grains_rms_speed(ds, -1, level):.1f} |")
+        ax[0].plot(t, angle, "-", label=name)
+        ax[1].plot(fs.lateral_ratio, [4.5, 9.0], "o-", label=name)
+        if name == shown:
+            last = (name, ds)
+    ax[0].axhline(np.degrees(np.arctan(0.663)), color="k", ls=":", label="atan(sin phi), isochoric flow")
+    ax[0].set_ylim(25, 50)
+    ax[1].set_xlabel("K = sigma_ss / sigma_nn under the flank at the end")
+    ax[1].set_ylabel("depth below the surface [cells]")
+    ax[1].invert_yaxis()
+    ax[1].legend(fontsize=7)
+    name, ds = last
+    s = ds.isel(time=-1)
+    im = ax[2].pcolormesh(ds.x, ds.y, s.plastic_dilation.where(s.volume_fraction > 0.3).transpose("y", "x"),
+                          shading="auto", cmap="viridis")
+    fig.colorbar(im, ax=ax[2], label="plastic dilation ln J_p")
+    ax[2].set_aspect("equal")
+    ax[2].set_xlabel("x [m]")
+    ax[2].set_ylabel("y [m]")
+    ax[2].set_xlim(0.0, 0.7)
+    ax[2].set_ylim(0.0, 0.25)
+    ax[2].set_title(f"{name}, t = {float(s.time):.1f} s", fontsize=9)
+    ax[0].axhspan(35, 45, color="0.9", label="railway ballast, 35-45 deg")
+    ax[0].set_xlabel("time [s]")
+    ax[0].set_ylabel("flank angle [deg]")
+    ax[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
 
 
 def heaps_on_slump_faces(path, runs=None, slump_angle=None):

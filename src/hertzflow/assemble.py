@@ -62,6 +62,8 @@ def build_equations(cfg: C.CaseConfig):
             loose_relaxation=bool(r.loose_grains), loose_time=float(r.loose_time),
             gpr=cfg.numerics.distortion == "gpr", surface_distortion=cfg.numerics.surface_distortion,
             traction_dissipation=float(cfg.numerics.traction_dissipation),
+            dilatancy=r.dilatancy_angle > 0, dilatancy_sine=float(np.sin(np.radians(r.dilatancy_angle))),
+            critical_dilation=float(r.critical_dilation or 0.0),
         )
     return CompactionEuler(
         material=build_material(cfg),

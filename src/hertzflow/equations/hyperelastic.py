@@ -30,7 +30,10 @@ indices ``1..d`` as the boundaries expect.  A primitive state with only
 ``1 + d`` entries (density and velocity) is completed with the isotropic
 distortion ``A = (alpha/alpha_c0)^(1/d) I``: the reference configuration is
 the loose packing at the contact threshold, ``rho_0 = rho_s alpha_c0``, so that
-``det A = rho/rho_0`` is consistent with the mass equation.
+``det A = rho/rho_0`` is consistent with the mass equation.  With plastic dilatancy
+(``relaxation.dilatancy_angle``) the layout ends with the elastic density ``rho_e = rho J_p``
+(conserved and primitive alike), carried like the mass: the energy's compaction is that of
+``rho_e``, and the yield relaxation raises it as it dilates the packing (``relax``).
 
 Wave speeds (direction ``n``, in the frame moving with ``u_n``): plane waves give
 ``c^2 u' = M(n) u'`` with the d x d matrix
@@ -90,6 +93,13 @@ class Hyperelastic:
     surface_distortion: str = static("donor")
     #: weight ``theta`` of the traction jump in the acoustic flux's face velocity (``numerics.traction_dissipation``)
     traction_dissipation: float = static(1.0)
+    #: plastic dilatancy of the yield relaxation (``relaxation.dilatancy_angle > 0``): one more conserved
+    #: variable, the elastic density ``rho_e = rho J_p`` (last in the layout)
+    dilatancy: bool = static(False)
+    #: ``sin psi``: plastic dilation per unit plastic shear, ``d ln J_p = sin psi d gamma_p``
+    dilatancy_sine: float = 0.0
+    #: ``zeta_max``: the largest plastic dilation ``ln J_p`` (the critical state: no more dilation beyond it)
+    critical_dilation: float = 0.0
 
     energy = "barotropic"
     full = False
@@ -97,7 +107,17 @@ class Hyperelastic:
     # -- layout -----------------------------------------------------------
     @property
     def nvar(self) -> int:
+        return 1 + self.dim + self.dim * self.dim + (1 if self.dilatancy else 0)
+
+    @property
+    def elastic_index(self) -> int:
+        """Index of the elastic density ``rho_e`` (``dilatancy`` only): the last."""
         return 1 + self.dim + self.dim * self.dim
+
+    def elastic_density(self, q):
+        """``rho_e = rho J_p`` of conserved or primitive states (the same entry in both): the density that
+        the energy's compaction sees; ``rho`` itself without ``dilatancy``."""
+        return q[self.elastic_index] if self.dilatancy else q[0]
 
     def a_index(self, i: int, j: int) -> int:
         return 1 + self.dim + i * self.dim + j
@@ -110,12 +130,16 @@ class Hyperelastic:
     @property
     def conserved_names(self):
         axes = "xyz"[: self.dim]
-        return ("density",) + tuple(f"momentum_{a}" for a in axes) + self._a_names
+        return ("density",) + tuple(f"momentum_{a}" for a in axes) + self._a_names + self._e_names
 
     @property
     def primitive_names(self):
         axes = "xyz"[: self.dim]
-        return ("density",) + tuple(f"velocity_{a}" for a in axes) + self._a_names
+        return ("density",) + tuple(f"velocity_{a}" for a in axes) + self._a_names + self._e_names
+
+    @property
+    def _e_names(self):
+        return ("elastic_density",) if self.dilatancy else ()
 
     def distortion(self, q):
         d = self.dim
@@ -142,7 +166,7 @@ class Hyperelastic:
         s = (rho / self.reference_density) ** (1.0 / d)
         zero = jnp.zeros_like(s) if not isinstance(rho, float) else 0.0
         A = [s if i == j else zero for i in range(d) for j in range(d)]
-        items = [w[a] for a in range(1 + d)] + A
+        items = [w[a] for a in range(1 + d)] + A + ([rho] if self.dilatancy else [])
         if isinstance(w, np.ndarray):
             return np.stack([np.broadcast_to(np.asarray(x, dtype=float), np.shape(rho)) for x in items])
         return _pack(w, items)
@@ -163,7 +187,7 @@ class Hyperelastic:
         one = jnp.ones_like(rho)
         d = self.dim
         A = [one if i == j else z for i in range(d) for j in range(d)]
-        return jnp.stack([rho] + [z] * d + A)
+        return jnp.stack([rho] + [z] * d + A + ([rho] if self.dilatancy else []))
 
     def to_primitive(self, q):
         rho = q[0]
@@ -181,21 +205,31 @@ class Hyperelastic:
         return _pack(w, out)
 
     # -- constitutive law -------------------------------------------------
-    def _gradients(self, rho, A):
-        """``(e, de/dv, de/dA)`` per cell (reverse mode of the cell-wise sum)."""
+    def _gradients(self, rho, A, rho_e=None):
+        """``(e, de/dv, de/dA)`` per cell (reverse mode of the cell-wise sum).
+
+        ``rho_e``: the elastic density ``rho J_p`` (plastic dilatancy): the energy is
+        ``e(v / J_p, A)`` and ``de/dv`` is taken at fixed ``J_p``, since ``J_p`` is carried by the
+        grains (``rho_e`` obeys the mass equation)."""
         v = thermo.specific_volume(rho)
+        if rho_e is None:
+            ratio = 1.0
+        else:  # v_e / v = rho / rho_e = 1 / J_p
+            ok = (rho_e > 0.0) & (rho > 0.0)
+            ratio = jnp.where(ok, rho / jnp.where(ok, rho_e, 1.0), 1.0)
 
         def total(v, A):
-            e = self.material.energy(v, A)
+            e = self.material.energy(v * ratio, A)
             return jnp.sum(e), e
 
         (dv, dA), e = jax.grad(total, argnums=(0, 1), has_aux=True)(v, A)
         return e, dv, dA
 
-    def stress_from(self, rho, A):
-        """Cauchy stress ``sigma[i][j]`` (symmetrised) and the mean pressure ``p``."""
+    def stress_from(self, rho, A, rho_e=None):
+        """Cauchy stress ``sigma[i][j]`` (symmetrised) and the mean pressure ``p``; ``rho_e``: the elastic
+        density (plastic dilatancy; None: ``rho``)."""
         d = self.dim
-        _, dv, dA = self._gradients(rho, A)
+        _, dv, dA = self._gradients(rho, A, rho_e)
         p = -dv
         # rho A^T dE/dA
         t = [[rho * sum(A[m][i] * dA[m][j] for m in range(d)) for j in range(d)] for i in range(d)]
@@ -207,11 +241,14 @@ class Hyperelastic:
         return tuple(tuple(r) for r in sig), p
 
     def stress(self, q):
-        return self.stress_from(q[0], self.distortion(q))[0]
+        return self.stress_from(q[0], self.distortion(q), self._rho_e(q))[0]
+
+    def _rho_e(self, q):
+        return q[self.elastic_index] if self.dilatancy else None
 
     def pressure(self, q):
         """Mean stress ``p = -tr(sigma)/d`` (= rho^2 de/drho)."""
-        _, dv, _ = self._gradients(q[0], self.distortion(q))
+        _, dv, _ = self._gradients(q[0], self.distortion(q), self._rho_e(q))
         return -dv
 
     # -- waves ------------------------------------------------------------
@@ -220,15 +257,17 @@ class Hyperelastic:
 
         ``M(n)_ik = sum_jl C_ijkl n_j n_l``: one set of ``d^2`` forward derivatives
         of the stress serves every direction.  ``ls``: the ``l`` to compute
-        (others are None), e.g. ``(axis,)`` for the grid direction ``axis``.
+        (others are None), e.g. ``(axis,)`` for the grid direction ``axis``.  With plastic dilatancy
+        the elastic density is compressed with the density (``rho_e delta_kl``): ``J_p`` is the grains'.
         """
         d = self.dim
         rho = q[0]
         A = self.distortion(q)
         ls = range(d) if ls is None else ls
+        rho_e = self._rho_e(q)
 
-        def stress(rho, A):
-            return self.stress_from(rho, A)[0]
+        def stress(rho, A, rho_e=None):
+            return self.stress_from(rho, A, rho_e)[0]
 
         zero = jnp.zeros_like(rho)
         inv = -1.0 / rho
@@ -237,7 +276,10 @@ class Hyperelastic:
             for l in ls:
                 drho = rho if k == l else zero
                 dA = tuple(tuple(A[i][k] if j == l else zero for j in range(d)) for i in range(d))
-                _, ds = jax.jvp(stress, (rho, A), (drho, dA))
+                if rho_e is None:
+                    _, ds = jax.jvp(stress, (rho, A), (drho, dA))
+                else:
+                    _, ds = jax.jvp(stress, (rho, A, rho_e), (drho, dA, rho_e if k == l else zero))
                 for i in range(d):
                     for j in range(d):
                         C[i][j][k][l] = ds[i][j] * inv
@@ -318,7 +360,7 @@ class Hyperelastic:
         inv = thermo.specific_volume(rho)
         u = [q[1 + k] * inv for k in range(d)]
         A = self.distortion(q)
-        sig, _ = self.stress_from(rho, A)
+        sig, _ = self.stress_from(rho, A, self._rho_e(q))
         out = [q[1 + axis]]
         for i in range(d):
             out.append(q[1 + i] * u[axis] - sig[i][axis])
@@ -327,6 +369,8 @@ class Hyperelastic:
             Au = sum(A[i][k] * u[k] for k in range(d))
             for j in range(d):
                 out.append(Au if j == axis else zero)
+        if self.dilatancy:
+            out.append(q[self.elastic_index] * u[axis])
         return _pack(q, out)
 
     def acoustic_flux(self, ql, qr, axis: int, balance=None, bound=None, surface=None):
@@ -398,7 +442,7 @@ class Hyperelastic:
             inv = thermo.specific_volume(rho)
             u = [q[1 + k] * inv for k in range(d)]
             A = self.distortion(q)
-            sig, _ = self.stress_from(rho, A)
+            sig, _ = self.stress_from(rho, A, self._rho_e(q))
             return rho, u, A, [sig[i][axis] for i in range(d)], self.wave_speed(q, axis)
 
         # held in memory: each of the flux's components reads them, and XLA would recompute the stress
@@ -461,12 +505,14 @@ class Hyperelastic:
                      for k in range(d))
             for j in range(d):
                 out.append(Au if j == axis else zero)
+        if self.dilatancy:  # the elastic density goes with the mass (same donor): J_p is the grains'
+            out.append(donor(ql[self.elastic_index], qr[self.elastic_index]) * un)
         return _pack(ql, out)
 
     def source(self, q):
         rho = q[0]
         zero = jnp.zeros_like(rho)
-        out = [zero] + [rho * self.gravity[a] for a in range(self.dim)] + [zero] * (self.dim * self.dim)
+        out = [zero] + [rho * self.gravity[a] for a in range(self.dim)] + [zero] * (self.nvar - 1 - self.dim)
         return _pack(q, out)
 
     def mirror(self, w, axis: int):
@@ -527,12 +573,13 @@ class Hyperelastic:
                     if k != j:
                         t = t + u[k] * (deriv(w[self.a_index(i, j)], k) - deriv(w[self.a_index(i, k)], j))
                 out.append(-t)
+        out += [out[0]] * (self.nvar - len(out))  # the elastic density: no such term
         return jnp.stack(out)
 
     # -- curl cleaning --------------------------------------------------------
     def in_contact(self, w):
         """Cells whose grains are in contact (positive overlap), from primitive (or conserved) states."""
-        return self.material.overlap(thermo.specific_volume(w[0]), self.distortion(w)) > 0.0
+        return self.material.overlap(thermo.specific_volume(self.elastic_density(w)), self.distortion(w)) > 0.0
 
     def curl_diffusion(self, w, dx, ng, contact=None):
         """``-curl curl A_i`` (each row ``A_i`` of the distortion) over the interior, from padded
@@ -596,6 +643,7 @@ class Hyperelastic:
                         cjl = c[j, l] if j < l else -c[l, j]
                         t = t + crop(avg(diff(cjl, j), l), skip=(j, l))
                 out.append(t)
+        out += [out[0]] * (self.nvar - len(out))  # the elastic density: not cleaned
         return jnp.stack(out)
 
     # -- irreversibility: relaxation of the distortion (model.md section 2) ------
@@ -617,6 +665,18 @@ class Hyperelastic:
         combination of ``U`` and ``I`` is symmetric positive definite, so ``det A > 0``
         is kept; the energy depends on ``A`` only
         through ``U``, and lowering the shear lowers it: the relaxation dissipates.
+
+        Plastic dilatancy (``dilatancy``): the plastic shear ``d gamma_p`` that the yield relaxation
+        takes out of ``gamma_s`` dilates the packing, ``d zeta = sin psi (1 - zeta/zeta_max) d gamma_p``
+        for ``zeta = ln J_p = ln(rho_e/rho)``, integrated exactly over the step,
+
+            zeta' = zeta_max - (zeta_max - zeta) exp(-sin psi d gamma_p / zeta_max),
+
+        so that ``zeta`` approaches the critical state ``zeta_max`` (no dilation at large strain: the
+        critical state of soil mechanics, Schofield & Wroth 1968).  At fixed ``rho`` the elastic density
+        rises (the grains push apart): the flow that follows dilates, with ``sin psi`` per unit plastic
+        shear, the non-isochoric flow rule of a dilatancy angle ``psi`` (Davis 1968).  Loose grains forget
+        it with their distortion (``zeta -> (1 - theta) zeta``).
         """
         d = self.dim
         if d == 1 or (self.relaxation == "none" and not self.loose_relaxation):
@@ -639,11 +699,14 @@ class Hyperelastic:
             fac = jnp.where(self.relaxation_time > 0, -jnp.expm1(-dt / jnp.maximum(self.relaxation_time, 1e-300)), 1.0)
             theta = back * fac
         if self.loose_relaxation:
-            loose = self.material.overlap(thermo.specific_volume(q[0]), A) <= 0.0
+            loose = ~self.in_contact(q)
             fl = jnp.where(self.loose_time > 0, -jnp.expm1(-dt / jnp.maximum(self.loose_time, 1e-300)), 1.0)
             theta = jnp.where(loose, jnp.maximum(theta, fl), theta)
         B = [[(1.0 - theta) * Ah[i][j] + theta * R[i][j] for j in range(d)] for i in range(d)]
         det_b = determinant(B)
+        if self.dilatancy:
+            rho_e = self._dilate(q, gam if self.relaxation == "yield" else None, B, loose if self.loose_relaxation else None,
+                                 fl if self.loose_relaxation else None)
         scale = s / thermo.root(det_b, d)
         # a distortion that is no longer invertible (det A <= 0: dilute grains sheared by a
         # flux difference) cannot be relaxed keeping det A: such cells restart isotropic
@@ -659,7 +722,24 @@ class Hyperelastic:
             for j in range(d):
                 new = jnp.where(broken, iso if i == j else 0.0, B[i][j] * scale)
                 out = out.at[self.a_index(i, j)].set(new)
+        if self.dilatancy:
+            out = out.at[self.elastic_index].set(rho_e)
         return out
+
+    def _dilate(self, q, gam, B, loose, fl):
+        """The elastic density after the plastic shear ``gam - gamma_s(B)`` (``relax``)."""
+        rho, rho_e = q[0], q[self.elastic_index]
+        ok = (rho > 0.0) & (rho_e > 0.0)
+        zeta = jnp.where(ok, jnp.log(jnp.where(ok, rho_e, 1.0) / jnp.where(ok, rho, 1.0)), 0.0)
+        if gam is not None:
+            after = jnp.sqrt(jnp.maximum(shear_strain_squared(B), 0.0))
+            dg = jnp.maximum(gam - after, 0.0)
+            zm = self.critical_dilation
+            grow = jnp.where(zeta < zm, (zm - zeta) * -jnp.expm1(-self.dilatancy_sine * dg / zm), 0.0)
+            zeta = zeta + grow
+        if loose is not None:
+            zeta = jnp.where(loose, zeta * (1.0 - fl), zeta)
+        return jnp.where(ok, rho * jnp.exp(zeta), rho)
 
     # -- output -------------------------------------------------------------
     @property
@@ -673,6 +753,8 @@ class Hyperelastic:
             names += [f"stress_{'xyz'[i]}{'xyz'[j]}" for i in range(d) for j in range(i, d)]
             names += list(self._a_names)
             names += ["non_hyperbolic"]
+        if self.dilatancy:
+            names += ["plastic_dilation"]
         return tuple(names)
 
     def output_fields(self, q):
@@ -686,7 +768,7 @@ class Hyperelastic:
         else:
             for a in range(d):
                 out[f"velocity_{'xyz'[a]}"] = q[1 + a] * v
-        sig, p = self.stress_from(rho, A)
+        sig, p = self.stress_from(rho, A, self._rho_e(q))
         out["pressure"] = p
         out["volume_fraction"] = self.material.volume_fraction(rho)
         C = self.wave_tensor(q)
@@ -703,6 +785,10 @@ class Hyperelastic:
                 for j in range(d):
                     out[f"distortion_{'xyz'[i]}{'xyz'[j]}"] = A[i][j]
             out["non_hyperbolic"] = self.non_hyperbolic(q, C=C).astype(rho.dtype)
+        if self.dilatancy:  # zeta = ln J_p
+            rho_e = q[self.elastic_index]
+            ok = (rho > 0.0) & (rho_e > 0.0)
+            out["plastic_dilation"] = jnp.where(ok, jnp.log(jnp.where(ok, rho_e, 1.0) / jnp.where(ok, rho, 1.0)), 0.0)
         return out
 
 

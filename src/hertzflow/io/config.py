@@ -245,6 +245,15 @@ class RelaxationConfig(_Strict):
         0.0, description="Coulomb friction coefficient of loose grains (out of contact) on the grains below them "
         "(along gravity) and on a no-slip floor: a closure for partly filled surface cells (0: off)"
     )
+    dilatancy_angle: Annotated[float, Field(ge=0, lt=90)] = Field(
+        0.0, description="dilatancy angle psi [degrees] of the 'yield' relaxation's plastic flow: each unit of "
+        "plastic shear dilates the packing by sin psi (d ln J_p = sin psi d gamma_p), carried by the grains as the "
+        "elastic density rho J_p (0: isochoric plastic flow, the default)"
+    )
+    critical_dilation: Annotated[float, Field(gt=0, le=1)] | None = Field(
+        None, description="largest plastic dilation zeta_max = ln J_p, approached exponentially: the critical state, "
+        "beyond which the plastic flow is isochoric (needed with relaxation.dilatancy_angle > 0)"
+    )
     loose_support: bool = Field(
         False, description="loose grains (out of contact) resting on grains or on a no-slip floor below them are "
         "held: their approach velocity is stopped and its momentum handed to the cell below (unilateral contact, "
@@ -685,6 +694,14 @@ class CaseConfig(_Strict):
             raise ValueError("relaxation.loose_support = true: needs material.model = 'granular' and gravity")
         if (r.model != "none" or r.loose_grains) and not isinstance(self.material, GranularMaterialConfig):
             raise ValueError(f"relaxation.model = '{r.model}': relaxes the distortion, needs material.model = 'granular'")
+        if r.dilatancy_angle > 0 and r.model != "yield":
+            raise ValueError(f"relaxation.dilatancy_angle = {r.dilatancy_angle}: dilates the yield relaxation's "
+                             "plastic flow, needs relaxation.model = 'yield'")
+        if r.dilatancy_angle > 0 and r.critical_dilation is None:
+            raise ValueError(f"relaxation.dilatancy_angle = {r.dilatancy_angle}: needs relaxation.critical_dilation "
+                             "(the largest plastic dilation ln J_p, in (0, 1])")
+        if r.critical_dilation is not None and r.dilatancy_angle == 0:
+            raise ValueError("relaxation.critical_dilation: only used with relaxation.dilatancy_angle > 0")
         if r.yield_strain is not None and r.model != "yield":
             raise ValueError("relaxation.yield_strain: only used with relaxation.model = 'yield'")
         if self.time.settle_window > 0 and not self.time.stop_kinetic_energy:

@@ -40,6 +40,8 @@ FIELDS = {
     "stress_yy": ("Pa", "Cauchy stress, yy component", None),
     "stress_yz": ("Pa", "Cauchy stress, yz component", None),
     "stress_zz": ("Pa", "Cauchy stress, zz component", None),
+    "plastic_dilation": ("1", "plastic dilation zeta = ln J_p = ln(rho_e/rho) of the yield relaxation's dilatancy", None),
+    "elastic_density": ("kg m-3", "elastic density rho_e = rho J_p: the density the compaction energy sees", None),
     "non_hyperbolic": ("1", "1 where the acoustic tensor has a negative or complex eigenvalue (sampled directions)", None),
     "density_exact": ("kg m-3", "exact bulk density", None),
     "velocity_exact": ("m s-1", "exact velocity", None),

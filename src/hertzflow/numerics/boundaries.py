@@ -368,7 +368,10 @@ class ImposedPressure:
                 un_b = un_i + sign * eq.material.riemann_invariant_increment(rho_f, rho_b)
             if self.vacuum:  # unloaded: vacuum above, like a free surface inside the grid (at rest, balanced)
                 rho_b = jnp.where(pb > 0.0, rho_b, self.vacuum * eq.material.grain_density)
-        return g.at[0].set(rho_b).at[1 + axis].set(un_b)
+        g = g.at[0].set(rho_b).at[1 + axis].set(un_b)
+        if getattr(eq, "dilatancy", False):  # the ghost's grains: no plastic dilation (its stress was found so)
+            g = g.at[eq.elastic_index].set(rho_b)
+        return g
 
 
 #: overlap at which :func:`_sheared_pressure_ghost` samples the normal stress of a distortion

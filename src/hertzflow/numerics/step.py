@@ -653,7 +653,7 @@ def loose_friction(scheme, eq, q, dt):
     mat = eq.material
     rho = q[0]
     safe = jnp.where(rho > 0.0, rho, 1.0)
-    loose = (mat.overlap(1.0 / safe, eq.distortion(q)) <= 0.0) & (rho > 0.0)
+    loose = ~eq.in_contact(q) & (rho > 0.0)
 
     def below(x):  # the neighbour on the gravity side (zero beyond the grid)
         return _neighbour(x, x.ndim - d + a, side)
