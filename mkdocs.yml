@@ -45,6 +45,7 @@ nav:
       - column_collapse_3d: examples/column_collapse_3d.md
       - column_collapse_ballast_2d: examples/column_collapse_ballast_2d.md
       - pile_stability_2d: examples/pile_stability_2d.md
+      - repose_ballast_2d: examples/repose_ballast_2d.md
       - repose_study_2d: examples/repose_study_2d.md
       - riemann_1d: examples/riemann_1d.md
       - riemann_chain_1d: examples/riemann_chain_1d.md

@@ -205,3 +205,28 @@ def test_a_dilatant_slump_dilates_its_flank_within_the_critical_state(tmp_path):
     assert np.all(np.abs(z[alpha < 0.1]) < 1e-12)
     m = ds.density.sum(("x", "y")).values
     assert m[-1] == pytest.approx(m[0], rel=1e-6)
+
+
+@pytest.mark.slow
+def test_dilatant_flow_within_a_critical_state_keeps_the_slumps_isochoric_angle(tmp_path):
+    """The slump of the ballast set (96 x 24, 4 s) with psi = 15 and zeta_max = 0.05: a steady dilatant flow
+    along a slope would hold sin phi cos psi / (1 - sin phi sin psi) = 37.8 degrees (Davis 1968), but the
+    failed wedge reaches the critical state before it stops, and every flank of the last second stays at
+    or below the isochoric atan(sin phi) (33.6 degrees), as without dilatancy (31.0-32.0; measured
+    31.8-32.7, docs/piles.md, "Plastic dilatancy on the slump"); the wedge has dilated to zeta_max."""
+    from hertzflow.analysis import repose
+    from hertzflow.analysis.hyperbolicity import stress_ratio_peak
+    from hertzflow.simulation import run
+
+    over = ["time.end=4.0", "time.outputs=40", "relaxation.dilatancy_angle=15.0", "relaxation.critical_dilation=0.05"]
+    ds = run("examples/slump_ballast_2d.toml", over, output=tmp_path)
+    sim = Simulation.from_case("examples/slump_ballast_2d.toml", over)
+    peak = stress_ratio_peak(sim.eq.material)[0]
+    level = 0.5 * float(ds.attrs["critical_volume_fraction"])
+    late = np.flatnonzero(ds.time.values >= ds.time.values[-1] - 1.0)
+    flanks = np.array([repose.angle_of_repose(*repose.deposit(ds, 1, [0.0], level, time=k)).angle for k in late])
+    davis = np.degrees(np.arctan(peak * np.cos(np.radians(15.0)) / (1.0 - peak * np.sin(np.radians(15.0)))))
+    assert davis > 37.0
+    assert np.all((flanks > 30.0) & (flanks <= np.degrees(np.arctan(peak)))), flanks
+    grains = ds.volume_fraction.isel(time=-1).values > level
+    assert ds.plastic_dilation.isel(time=-1).values[grains].max() == pytest.approx(0.05, rel=0.02)

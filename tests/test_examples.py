@@ -32,6 +32,7 @@ COARSE.update({
     "column_collapse_ballast_2d": {"grid.cells": [24, 10], "time.end": 0.2, "time.outputs": 2},
     "column_collapse_3d": {"grid.cells": [12, 5, 12], "time.end": 0.1, "time.outputs": 2},
     "slump_ballast_2d": {"grid.cells": [24, 6], "time.end": 0.2, "time.outputs": 2},
+    "repose_ballast_2d": {"grid.cells": [24, 6], "time.end": 0.2, "time.outputs": 2},
 })
 
 # Fingerprints that amplify round-off: a 1e-13 relative change of gravity moves their numbers by up to
@@ -56,9 +57,11 @@ COARSE.update({
 # (column_collapse_3d: 1.05e-2 of it, above the 1.8e-3 by which the distortion donor's change moved it; the
 # 2D collapses, 1.6e-3 and 1.7e-6, stay below the changes of that kind).
 # slump_ballast_2d (2026-12-24): 2.4e-5, in the mean of distortion_xy (cells switching in and out of the
-# vacuum reset; its extremes moved by 2e-12).
+# vacuum reset; its extremes moved by 2e-12).  repose_ballast_2d (2026-12-24), the same case with another
+# material: 5.2e-7 (distortion_xy mean), given the slump's 2.4e-5, since the cells that switch are the same kind.
 ROUND_OFF = {"ballast_track_2d": 2.4e-5, "column_collapse_2d": 3.1e-4, "column_collapse_3d": 2.1e-3,
-             "column_collapse_ballast_2d": 3.3e-7, "ballast_track_3d": 1.4e-3, "slump_ballast_2d": 2.4e-5}
+             "column_collapse_ballast_2d": 3.3e-7, "ballast_track_3d": 1.4e-3, "slump_ballast_2d": 2.4e-5,
+             "repose_ballast_2d": 2.4e-5}
 MARGIN = 5.0
 
 
@@ -102,7 +105,8 @@ def test_every_example_is_covered():
 
 #: fingerprints that differ only in traced parameters (material, loose friction) and so share one compiled
 #: loop, when they run on the same pytest-xdist worker
-SHARED = {"column_collapse_2d": "collapse_2d", "column_collapse_ballast_2d": "collapse_2d"}
+SHARED = {"column_collapse_2d": "collapse_2d", "column_collapse_ballast_2d": "collapse_2d",
+          "slump_ballast_2d": "slump_2d", "repose_ballast_2d": "slump_2d"}
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=[pytest.mark.xdist_group(SHARED[n])] if n in SHARED else [])

@@ -571,6 +571,40 @@ def test_ballast_slump_gives_a_flank_of_35_to_45_degrees(slump):
     assert np.all((flanks >= 35.0) & (flanks <= 45.0)), flanks
 
 
+@pytest.fixture(scope="module")
+def repose_ballast(tmp_path_factory):
+    """examples/repose_ballast_2d.toml, full size (96 x 24 cells, 6 s; about three minutes here)."""
+    from conftest import EXAMPLES
+    from hertzflow.simulation import run
+
+    return run(EXAMPLES / "repose_ballast_2d.toml", output=tmp_path_factory.mktemp("repose"))
+
+
+@pytest.mark.slow
+def test_shipped_ballast_set_gives_a_flank_of_35_to_45_degrees(repose_ballast):
+    """The shipped parameter set for railway ballast (examples/repose_ballast_2d.toml: a steeper energy
+    yielding below its stress-ratio peak): the low block keeps its top and slumps into a flank that lies in
+    the 35-45 degree range of ballast in every snapshot of the last second (measured 35.4-36.1 from 3.6 to
+    8 s on these 96 x 24 cells, 35.4-36.3 from 1.2 to 3 s on 192 x 48: docs/piles.md), below the
+    arctangent of its yield stress ratio (39.0 degrees), and its grains have slowed to a few mm/s."""
+    from hertzflow.analysis.hyperbolicity import stress_ratio
+
+    ds = repose_ballast
+    assert ds.attrs["status"] in ("completed", "settled")
+    r, h = repose.deposit(ds, 1, [0.0], 0.3, time=-1)
+    cell = float(ds.y.values[1] - ds.y.values[0])
+    assert abs(h.max() - 0.2) < cell and np.all(h[r < 0.2] > 0.2 - cell)
+    flanks = _late_flanks(ds, ds.time.values[-1] - 1.0)
+    assert np.all((flanks >= 35.0) & (flanks <= 45.0)), flanks
+    sim = Simulation.from_case("examples/repose_ballast_2d.toml")
+    ratio = float(np.asarray(stress_ratio(sim.eq.material, 0.62, np.array([sim.eq.yield_strain]), 2)[0])[0])
+    assert np.all(flanks < np.degrees(np.arctan(ratio))), (flanks, ratio)
+    level = 0.5 * float(ds.attrs["critical_volume_fraction"])
+    last = ds.isel(time=-1)
+    grains = last.volume_fraction.values > level
+    assert np.sqrt(np.mean((last.velocity_x.values ** 2 + last.velocity_y.values ** 2)[grains])) < 3e-3
+
+
 def test_mohr_coulomb_slope_is_the_mohr_circle_through_the_slope_plane():
     """A stress at yield built from (phi, K, the slope the formula gives) has q/p = sin phi; K = 1 gives
     tan t = sin phi, and the steepest slope, t = phi, needs K = (1 + sin^2 phi) / cos^2 phi."""
