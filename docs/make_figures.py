@@ -769,23 +769,29 @@ def slump_dilatancy(path, runs=None, end=4.0, shown="psi 15, zeta_max 0.5"):
 #: the slump with yield below the stress-ratio peak: label -> (case, overrides, end [s]); ``examples/repose_ballast_2d.toml``
 #: is the shipped ballast set (Dalpha 0.07, yield at gamma_s = 0.04)
 YIELD_SLUMPS = {
-    "ballast set (0.045), yield at its peak: q/p 0.663": ("slump_ballast_2d", [], 4.0),
-    "0.05 at its peak: 0.740": ("slump_ballast_2d", ["material.threshold_drop=0.05", "relaxation.loose_friction=0.984"], 4.0),
-    "0.055, yield 0.05: 0.729": ("slump_ballast_2d", ["material.threshold_drop=0.055", "relaxation.yield_strain=0.05",
-                                                      "relaxation.loose_friction=0.996"], 4.0),
-    "0.06, yield 0.045: 0.749": ("slump_ballast_2d", ["material.threshold_drop=0.06", "relaxation.yield_strain=0.045",
-                                                      "relaxation.loose_friction=1.05"], 4.0),
-    "0.06, yield 0.05: 0.796": ("slump_ballast_2d", ["material.threshold_drop=0.06", "relaxation.yield_strain=0.05",
-                                                     "relaxation.loose_friction=1.19"], 4.0),
-    "0.07, yield 0.04: 0.809 (repose_ballast_2d)": ("repose_ballast_2d", ["time.end=8.0", "time.outputs=80"], 8.0),
-    "0.07, yield 0.04, 192 x 48": ("repose_ballast_2d", ["grid.cells=[192,48]", "time.end=3.0", "time.outputs=30"], 3.0),
+    "ballast set (0.045), yield at its peak": ("slump_ballast_2d", [], 8.0),
+    "0.05, at its peak": ("slump_ballast_2d", ["material.threshold_drop=0.05", "relaxation.loose_friction=0.984"], 8.0),
+    "0.055, yield 0.05": ("slump_ballast_2d", ["material.threshold_drop=0.055", "relaxation.yield_strain=0.05",
+                                               "relaxation.loose_friction=0.996"], 8.0),
+    "0.06, yield 0.045": ("slump_ballast_2d", ["material.threshold_drop=0.06", "relaxation.yield_strain=0.045",
+                                               "relaxation.loose_friction=1.05"], 8.0),
+    "0.06, yield 0.05": ("slump_ballast_2d", ["material.threshold_drop=0.06", "relaxation.yield_strain=0.05",
+                                              "relaxation.loose_friction=1.19"], 8.0),
+    "0.07, yield 0.035": ("slump_ballast_2d", ["material.threshold_drop=0.07", "relaxation.yield_strain=0.035",
+                                               "relaxation.loose_friction=1.008"], 8.0),
+    "0.07, yield 0.04 (repose_ballast_2d)": ("repose_ballast_2d", [], 8.0),
+    "0.07, yield 0.04, 192 x 48": ("repose_ballast_2d", ["grid.cells=[192,48]"], 3.0),
+    "0.07, yield 0.045": ("slump_ballast_2d", ["material.threshold_drop=0.07", "relaxation.yield_strain=0.045",
+                                               "relaxation.loose_friction=1.50"], 6.0),
+    "0.08, yield 0.035": ("slump_ballast_2d", ["material.threshold_drop=0.08", "relaxation.yield_strain=0.035",
+                                               "relaxation.loose_friction=1.335"], 6.0),
 }
 
 
 def repose_ballast(path, runs=None):
     """The slump of a low block with energies that yield below their stress-ratio peak (``YIELD_SLUMPS``): flank
     angle and the grains' rms speed against time (docs/piles.md, "A ballast set that stops in the ballast
-    range"; about 40 minutes on 2 cores).  ``runs``: the datasets by label, if already computed."""
+    range"; about an hour on 2 cores).  ``runs``: the datasets by label, if already computed."""
     import matplotlib.pyplot as plt
 
     from hertzflow.analysis import repose
@@ -793,11 +799,12 @@ def repose_ballast(path, runs=None):
     from hertzflow.simulation import Simulation
 
     fig, ax = plt.subplots(1, 2, figsize=(12, 4))
-    print("| Dalpha, yield strain: q/p at yield | flank over the last second [deg] | atan(q/p) [deg] | grains' rms speed at the end [mm/s] |")
-    print("|---|---|---|---|")
+    print("| Dalpha, yield strain | `q/p` at yield | to [s] | flank over the last second [deg] | atan(q/p) [deg] "
+          "| grains' rms speed at the end [mm/s] |")
+    print("|---|---|---|---|---|---|")
     for label, (case, over, end) in YIELD_SLUMPS.items():
-        ds = runs[label] if runs is not None else run(ROOT / "examples" / f"{case}.toml", over + (
-            [] if any(o.startswith("time.end") for o in over) else [f"time.end={end}", f"time.outputs={int(10 * end)}"]))
+        over = over + [f"time.end={end}", f"time.outputs={int(10 * end)}"]
+        ds = runs[label] if runs is not None else run(ROOT / "examples" / f"{case}.toml", over)
         t = ds.time.values
         level = 0.5 * float(ds.attrs["critical_volume_fraction"])
         angle = np.array([repose.angle_of_repose(*repose.deposit(ds, 1, [0.0], level, time=k)).angle
@@ -806,8 +813,8 @@ def repose_ballast(path, runs=None):
         tail = angle[t >= t[-1] - 1.0 - 1e-9]
         eq = Simulation.from_case(ROOT / "examples" / f"{case}.toml", over).eq
         ratio = float(np.asarray(stress_ratio(eq.material, 0.62, np.array([eq.yield_strain]), 2)[0])[0])
-        print(f"| {label} | {np.nanmin(tail):.1f}-{np.nanmax(tail):.1f} | {np.degrees(np.arctan(ratio)):.1f} | "
-              f"{1e3 * speed[-1]:.1f} |")
+        print(f"| {label} | {ratio:.3f} | {end:g} | {np.nanmin(tail):.1f}-{np.nanmax(tail):.1f} | "
+              f"{np.degrees(np.arctan(ratio)):.1f} | {1e3 * speed[-1]:.1f} |")
         style = "--" if "192" in label else "-"
         ax[0].plot(t, angle, style, label=label)
         ax[1].semilogy(t[1:], 1e3 * speed[1:], style, label=label)

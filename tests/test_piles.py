@@ -667,12 +667,12 @@ def test_slump_study_gives_each_variant_the_loose_friction_of_its_direct_shear_p
         assert cfg.relaxation.loose_friction == pytest.approx(ratio, abs=6e-4), name
 
 
-def _heap_on_the_slump_faces(angle, end, tmp_path):
-    """A heap 0.2 m high at ``angle`` with the slump's material, faces and options (96 x 24)."""
+def _heap_on_the_slump_faces(angle, end, tmp_path, case="slump_ballast_2d"):
+    """A heap 0.2 m high at ``angle`` with the slump's (``case``'s) material, faces and options (96 x 24)."""
     from conftest import EXAMPLES
     from hertzflow.simulation import run
 
-    return run(EXAMPLES / "slump_ballast_2d.toml",
+    return run(EXAMPLES / f"{case}.toml",
                ['initial.shape="heap"', f"initial.angle={angle}", "initial.height=0.2", f"time.end={end}",
                 f"time.outputs={int(10 * end)}"], output=tmp_path)
 
@@ -693,6 +693,18 @@ def test_heap_below_the_slumps_angle_keeps_its_flank(tmp_path):
     ds = _heap_on_the_slump_faces(25.0, 5.0, tmp_path)
     flanks = _late_flanks(ds, 0.0)
     assert np.all(np.abs(flanks - 25.0) < 1.0), flanks
+    assert _surface_moved_in_cells(ds, 10) < 1.0  # the last second
+
+
+@pytest.mark.slow
+def test_heap_below_the_shipped_ballast_sets_angle_keeps_its_flank(tmp_path):
+    """On the faces of examples/repose_ballast_2d.toml (its angle of repose: 36 degrees), a 30 degree heap of
+    the shipped ballast set keeps its flank within a degree for 5 s, and over the last second its surface
+    moves less than a cell (measured 30.0 degrees, 0.56 cell; the top settles from 0.200 to 0.189 m and the
+    grains creep at 0.6 mm/s: docs/piles.md)."""
+    ds = _heap_on_the_slump_faces(30.0, 5.0, tmp_path, case="repose_ballast_2d")
+    flanks = _late_flanks(ds, 0.0)
+    assert np.all(np.abs(flanks - 30.0) < 1.0), flanks
     assert _surface_moved_in_cells(ds, 10) < 1.0  # the last second
 
 
