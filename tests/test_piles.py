@@ -586,7 +586,8 @@ def test_shipped_ballast_set_gives_a_flank_of_35_to_45_degrees(repose_ballast):
     yielding below its stress-ratio peak): the low block keeps its top and slumps into a flank that lies in
     the 35-45 degree range of ballast in every snapshot of the last second (measured 35.4-36.1 from 3.6 to
     8 s on these 96 x 24 cells, 35.4-36.3 from 1.2 to 3 s on 192 x 48: docs/piles.md), below the
-    arctangent of its yield stress ratio (39.0 degrees), and its grains have slowed to a few mm/s."""
+    arctangent of its yield stress ratio (39.0 degrees), and its grains have slowed to a few mm/s.  The
+    example ends at 6 s: the grains never stop, and by 12-30 s the flank has crept to 33.6-35.2 degrees."""
     from hertzflow.analysis.hyperbolicity import stress_ratio
 
     ds = repose_ballast
