@@ -710,6 +710,35 @@ def test_heap_below_the_shipped_ballast_sets_angle_keeps_its_flank(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="measured (2026-12-24): a 50 degree heap of the shipped set creeps through the "
+                   "slump's 36 degrees without stopping there: 42 at 15-22 s, 39.6 at 30 s, 33.9 at 45 s, 20-25 at 60-90 s "
+                   "(docs/piles.md, 'A ballast set that stops in the ballast range')")
+def test_heap_above_the_shipped_ballast_sets_angle_slumps_to_it(tmp_path):
+    """A 50 degree heap of the shipped ballast set (examples/repose_ballast_2d.toml's faces) slumps within
+    30 s to the slump's angle: over its last second the flank is within 1.5 degrees of 36 and its surface
+    moves less than a cell (about 4 minutes here)."""
+    ds = _heap_on_the_slump_faces(50.0, 30.0, tmp_path, case="repose_ballast_2d")
+    flanks = _late_flanks(ds, ds.time.values[-1] - 1.0)
+    assert np.all(np.abs(flanks - 36.0) < 1.5), flanks
+    assert _surface_moved_in_cells(ds, 10) < 1.0  # the last second
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="measured (2026-12-24): the shipped set's slump never stops; its flank is at 36 "
+                   "degrees from 5 to 10 s, 34.5-35.2 from 12.5 to 27.5 s and 33.6 at 30 s, the foot advancing and the "
+                   "grains creeping at 0.4-0.7 mm/s (docs/piles.md)")
+def test_shipped_ballast_set_keeps_its_flank_in_the_ballast_range_for_30_s(tmp_path):
+    """examples/repose_ballast_2d.toml run on to 30 s: every flank of the last 20 s lies in 35-45 degrees
+    (about 4 minutes here)."""
+    from conftest import EXAMPLES
+    from hertzflow.simulation import run
+
+    ds = run(EXAMPLES / "repose_ballast_2d.toml", ["time.end=30.0", "time.outputs=60"], output=tmp_path)
+    flanks = _late_flanks(ds, 10.0)
+    assert np.all((flanks >= 35.0) & (flanks <= 45.0)), flanks
+
+
+@pytest.mark.slow
 def test_heap_above_the_slumps_angle_slumps_to_it(slump, tmp_path):
     """A 50 degree heap of the ballast set on the slump's faces slumps, over 20 s, to the slump's own angle:
     over its last second the flank is within 1.5 degrees of the block's final flank, and its surface
