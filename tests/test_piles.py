@@ -678,6 +678,14 @@ def _heap_on_the_slump_faces(angle, end, tmp_path, case="slump_ballast_2d"):
                 f"time.outputs={int(10 * end)}"], output=tmp_path)
 
 
+def _heap_flanks_and_motion(angle, end, tmp_path, last=None, case="slump_ballast_2d"):
+    """A heap on the slump's faces (``_heap_on_the_slump_faces``): its flank angles (all snapshots, or those of
+    the ``last`` seconds) and how far its surface moved over the last second, in cells."""
+    ds = _heap_on_the_slump_faces(angle, end, tmp_path, case=case)
+    flanks = _late_flanks(ds, 0.0 if last is None else ds.time.values[-1] - last)
+    return flanks, _surface_moved_in_cells(ds, 10)
+
+
 def _surface_moved_in_cells(ds, snapshots):
     """How far the free surface (``alpha = 0.3``) moved over the last ``snapshots`` intervals, in cells."""
     _, h1 = repose.deposit(ds, 1, [0.0], 0.3, time=-1)
@@ -691,10 +699,9 @@ def test_heap_below_the_slumps_angle_keeps_its_flank(tmp_path):
     its flank within a degree for 5 s, and over the last second its surface moves less than a cell
     (measured 24.6 degrees throughout, 0.13 cell; the grains creep at 0.5 mm/s and the top settles by
     1.1 cm, so the kinetic-energy criterion is not met: docs/piles.md)."""
-    ds = _heap_on_the_slump_faces(25.0, 5.0, tmp_path)
-    flanks = _late_flanks(ds, 0.0)
+    flanks, moved = _heap_flanks_and_motion(25.0, 5.0, tmp_path)
     assert np.all(np.abs(flanks - 25.0) < 1.0), flanks
-    assert _surface_moved_in_cells(ds, 10) < 1.0  # the last second
+    assert moved < 1.0  # the last second
 
 
 @pytest.mark.slow
@@ -703,10 +710,9 @@ def test_heap_below_the_shipped_ballast_sets_angle_keeps_its_flank(tmp_path):
     the shipped ballast set keeps its flank within a degree for 5 s, and over the last second its surface
     moves less than a cell (measured 30.0 degrees, 0.56 cell; the top settles from 0.200 to 0.189 m and the
     grains creep at 0.6 mm/s: docs/piles.md)."""
-    ds = _heap_on_the_slump_faces(30.0, 5.0, tmp_path, case="repose_ballast_2d")
-    flanks = _late_flanks(ds, 0.0)
+    flanks, moved = _heap_flanks_and_motion(30.0, 5.0, tmp_path, case="repose_ballast_2d")
     assert np.all(np.abs(flanks - 30.0) < 1.0), flanks
-    assert _surface_moved_in_cells(ds, 10) < 1.0  # the last second
+    assert moved < 1.0  # the last second
 
 
 @pytest.mark.slow
@@ -717,10 +723,9 @@ def test_heap_above_the_shipped_ballast_sets_angle_slumps_to_it(tmp_path):
     """A 50 degree heap of the shipped ballast set (examples/repose_ballast_2d.toml's faces) slumps within
     30 s to the slump's angle: over its last second the flank is within 1.5 degrees of 36 and its surface
     moves less than a cell (about 4 minutes here)."""
-    ds = _heap_on_the_slump_faces(50.0, 30.0, tmp_path, case="repose_ballast_2d")
-    flanks = _late_flanks(ds, ds.time.values[-1] - 1.0)
+    flanks, moved = _heap_flanks_and_motion(50.0, 30.0, tmp_path, last=1.0, case="repose_ballast_2d")
     assert np.all(np.abs(flanks - 36.0) < 1.5), flanks
-    assert _surface_moved_in_cells(ds, 10) < 1.0  # the last second
+    assert moved < 1.0  # the last second
 
 
 @pytest.mark.slow
@@ -744,7 +749,6 @@ def test_heap_above_the_slumps_angle_slumps_to_it(slump, tmp_path):
     over its last second the flank is within 1.5 degrees of the block's final flank, and its surface
     moves less than a cell (measured 31.8-32.1 against 31.4; a creep, not an avalanche: 42.8 degrees at
     5 s, 34.8 at 10 s; about 5 minutes here)."""
-    ds = _heap_on_the_slump_faces(50.0, 20.0, tmp_path)
-    flanks = _late_flanks(ds, ds.time.values[-1] - 1.0)
+    flanks, moved = _heap_flanks_and_motion(50.0, 20.0, tmp_path, last=1.0)
     assert np.all(np.abs(flanks - slump.attrs["angle_of_repose"]) < 1.5), (flanks, slump.attrs["angle_of_repose"])
-    assert _surface_moved_in_cells(ds, 10) < 1.0  # the last second
+    assert moved < 1.0  # the last second
