@@ -647,8 +647,7 @@ def slump(path, runs=None):
                                                              f"time.outputs={int(10 * end)}"])
         t = ds.time.values
         level = 0.5 * float(ds.attrs["critical_volume_fraction"])
-        fits = [repose.angle_of_repose(*repose.deposit(ds, 1, [0.0], level, time=k)) for k in range(len(t))]
-        angle = np.array([f.angle for f in fits])
+        angle = _flank_angles(ds, level)
         dust = (ds.volume_fraction < level)
         speed = np.sqrt(ds.velocity_x ** 2 + ds.velocity_y ** 2)
         mass = (ds.density.where(dust).sum(("x", "y")) / ds.density.sum(("x", "y"))).values
@@ -715,7 +714,7 @@ def slump_dilatancy(path, runs=None, end=4.0, shown="psi 15, zeta_max 0.5"):
     print("| variant | flank over the last second [deg] | `K`, 3-6 / 6-12 cells | `tau/sigma_n`, 3-6 / 6-12 cells "
           "| plastic dilation: grains' mean / max | grains' rms speed at the end [mm/s] |")
     print("|---|---|---|---|---|---|")
-    last = None
+    last = isochoric = None
     for name, cfg in variants:
         sim = Simulation.from_case(cfg)
         if runs is not None and name in runs:
@@ -725,11 +724,11 @@ def slump_dilatancy(path, runs=None, end=4.0, shown="psi 15, zeta_max 0.5"):
                 ds = sim.run(output=tmp, progress=False, figures=False).load()
         t = ds.time.values
         level = 0.5 * float(ds.attrs["critical_volume_fraction"])
-        angle = np.array([repose.angle_of_repose(*repose.deposit(ds, 1, [0.0], level, time=k)).angle
-                          for k in range(len(t))])
+        angle = _flank_angles(ds, level)
         cell = float(ds.y.values[1] - ds.y.values[0])
-        fs = repose.flank_stress(ds, level, [(3 * cell, 6 * cell), (6 * cell, 12 * cell)], time=-1,
-                                 peak=stress_ratio_peak(sim.eq.material)[0])
+        peak = stress_ratio_peak(sim.eq.material)[0]
+        isochoric = peak if isochoric is None else isochoric  # the first variant: no dilatancy
+        fs = repose.flank_stress(ds, level, [(3 * cell, 6 * cell), (6 * cell, 12 * cell)], time=-1, peak=peak)
         grains = ds.volume_fraction.isel(time=-1).values > level
         z = ds.plastic_dilation.isel(time=-1).values[grains] if "plastic_dilation" in ds else np.zeros(1)
         tail = angle[t >= t[-1] - 1.0 - 1e-9]
@@ -740,7 +739,7 @@ def slump_dilatancy(path, runs=None, end=4.0, shown="psi 15, zeta_max 0.5"):
         ax[1].plot(fs.lateral_ratio, [4.5, 9.0], "o-", label=name)
         if name == shown:
             last = (name, ds)
-    ax[0].axhline(np.degrees(np.arctan(0.663)), color="k", ls=":", label="atan(sin phi), isochoric flow")
+    ax[0].axhline(np.degrees(np.arctan(isochoric)), color="k", ls=":", label="atan(sin phi), isochoric flow")
     ax[0].set_ylim(25, 50)
     ax[1].set_xlabel("K = sigma_ss / sigma_nn under the flank at the end")
     ax[1].set_ylabel("depth below the surface [cells]")
@@ -794,7 +793,6 @@ def repose_ballast(path, runs=None):
     range"; about an hour on 2 cores).  ``runs``: the datasets by label, if already computed."""
     import matplotlib.pyplot as plt
 
-    from hertzflow.analysis import repose
     from hertzflow.analysis.hyperbolicity import stress_ratio
     from hertzflow.simulation import Simulation
 
@@ -807,8 +805,7 @@ def repose_ballast(path, runs=None):
         ds = runs[label] if runs is not None else run(ROOT / "examples" / f"{case}.toml", over)
         t = ds.time.values
         level = 0.5 * float(ds.attrs["critical_volume_fraction"])
-        angle = np.array([repose.angle_of_repose(*repose.deposit(ds, 1, [0.0], level, time=k)).angle
-                          for k in range(len(t))])
+        angle = _flank_angles(ds, level)
         speed = np.array([_grains_rms_speed(ds, k, level) for k in range(len(t))])
         tail = angle[t >= t[-1] - 1.0 - 1e-9]
         eq = Simulation.from_case(ROOT / "examples" / f"{case}.toml", over).eq
@@ -830,8 +827,6 @@ def heaps_on_slump_faces(path, runs=None, slump_angle=None):
     here).  ``runs``: datasets by heap angle; ``slump_angle``: the block's final flank, if known."""
     import matplotlib.pyplot as plt
 
-    from hertzflow.analysis import repose
-
     case = ROOT / "examples" / "slump_ballast_2d.toml"
     if slump_angle is None:
         slump_angle = run(case).attrs["angle_of_repose"]
@@ -842,7 +837,7 @@ def heaps_on_slump_faces(path, runs=None, slump_angle=None):
                                                              f"time.outputs={int(10 * end)}"])
         t = ds.time.values
         level = 0.5 * float(ds.attrs["critical_volume_fraction"])
-        flank = [repose.angle_of_repose(*repose.deposit(ds, 1, [0.0], level, time=k)).angle for k in range(len(t))]
+        flank = _flank_angles(ds, level)
         rms = [1e3 * _grains_rms_speed(ds, k, level) for k in range(len(t))]
         ax[0].plot(t, flank, "-", label=f"{angle:.0f} degree heap")
         ax[1].semilogy(t[1:], rms[1:], "-", label=f"{angle:.0f} degree heap")
@@ -857,6 +852,14 @@ def heaps_on_slump_faces(path, runs=None, slump_angle=None):
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
+
+
+def _flank_angles(ds, level):
+    """The fitted flank angle [deg] of every snapshot of a 2D deposit (pile axis at x = 0, surface at ``level``)."""
+    from hertzflow.analysis import repose
+
+    return np.array([repose.angle_of_repose(*repose.deposit(ds, 1, [0.0], level, time=k)).angle
+                     for k in range(len(ds.time))])
 
 
 def _grains_rms_speed(ds, k, level):

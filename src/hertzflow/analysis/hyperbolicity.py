@@ -231,7 +231,7 @@ def direct_shear_peak(material, normal_stress=5.0e3, dim=2, samples=801):
 
 @jax.jit
 def _stress(eq, q):
-    return eq.stress_from(q[0], eq.distortion(q), eq._rho_e(q))
+    return eq.stress_state(q)
 
 
 def non_hyperbolic(eq, q):

@@ -240,8 +240,12 @@ class Hyperelastic:
                 sig[i][j] = s - p if i == j else s
         return tuple(tuple(r) for r in sig), p
 
+    def stress_state(self, q):
+        """``stress_from`` of conserved (or primitive) states ``q``: ``(sigma, p)``."""
+        return self.stress_from(q[0], self.distortion(q), self._rho_e(q))
+
     def stress(self, q):
-        return self.stress_from(q[0], self.distortion(q), self._rho_e(q))[0]
+        return self.stress_state(q)[0]
 
     def _rho_e(self, q):
         return q[self.elastic_index] if self.dilatancy else None
@@ -360,7 +364,7 @@ class Hyperelastic:
         inv = thermo.specific_volume(rho)
         u = [q[1 + k] * inv for k in range(d)]
         A = self.distortion(q)
-        sig, _ = self.stress_from(rho, A, self._rho_e(q))
+        sig, _ = self.stress_state(q)
         out = [q[1 + axis]]
         for i in range(d):
             out.append(q[1 + i] * u[axis] - sig[i][axis])
@@ -442,7 +446,7 @@ class Hyperelastic:
             inv = thermo.specific_volume(rho)
             u = [q[1 + k] * inv for k in range(d)]
             A = self.distortion(q)
-            sig, _ = self.stress_from(rho, A, self._rho_e(q))
+            sig, _ = self.stress_state(q)
             return rho, u, A, [sig[i][axis] for i in range(d)], self.wave_speed(q, axis)
 
         # held in memory: each of the flux's components reads them, and XLA would recompute the stress
@@ -726,11 +730,17 @@ class Hyperelastic:
             out = out.at[self.elastic_index].set(rho_e)
         return out
 
+    def plastic_dilation(self, q):
+        """``zeta = ln J_p = ln(rho_e / rho)`` (``dilatancy`` only; 0 where either density is not positive)."""
+        rho, rho_e = q[0], q[self.elastic_index]
+        ok = (rho > 0.0) & (rho_e > 0.0)
+        return jnp.where(ok, jnp.log(jnp.where(ok, rho_e, 1.0) / jnp.where(ok, rho, 1.0)), 0.0)
+
     def _dilate(self, q, gam, B, loose, fl):
         """The elastic density after the plastic shear ``gam - gamma_s(B)`` (``relax``)."""
         rho, rho_e = q[0], q[self.elastic_index]
         ok = (rho > 0.0) & (rho_e > 0.0)
-        zeta = jnp.where(ok, jnp.log(jnp.where(ok, rho_e, 1.0) / jnp.where(ok, rho, 1.0)), 0.0)
+        zeta = self.plastic_dilation(q)
         if gam is not None:
             after = jnp.sqrt(jnp.maximum(shear_strain_squared(B), 0.0))
             dg = jnp.maximum(gam - after, 0.0)
@@ -768,7 +778,7 @@ class Hyperelastic:
         else:
             for a in range(d):
                 out[f"velocity_{'xyz'[a]}"] = q[1 + a] * v
-        sig, p = self.stress_from(rho, A, self._rho_e(q))
+        sig, p = self.stress_state(q)
         out["pressure"] = p
         out["volume_fraction"] = self.material.volume_fraction(rho)
         C = self.wave_tensor(q)
@@ -785,10 +795,8 @@ class Hyperelastic:
                 for j in range(d):
                     out[f"distortion_{'xyz'[i]}{'xyz'[j]}"] = A[i][j]
             out["non_hyperbolic"] = self.non_hyperbolic(q, C=C).astype(rho.dtype)
-        if self.dilatancy:  # zeta = ln J_p
-            rho_e = q[self.elastic_index]
-            ok = (rho > 0.0) & (rho_e > 0.0)
-            out["plastic_dilation"] = jnp.where(ok, jnp.log(jnp.where(ok, rho_e, 1.0) / jnp.where(ok, rho, 1.0)), 0.0)
+        if self.dilatancy:
+            out["plastic_dilation"] = self.plastic_dilation(q)
         return out
 
 
