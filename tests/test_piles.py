@@ -136,6 +136,31 @@ def test_heap_run_reports_its_deposit(heap):
     assert heap.attrs["status"] == "completed"
     assert np.isfinite(heap.attrs["angle_of_repose"])
     assert abs(heap.attrs["vacuum_mass_added_relative"]) < 1e-6
+    last = heap.isel(time=-1)
+    ke = 0.5 * last.density * (last.velocity_x ** 2 + last.velocity_y ** 2)
+    assert heap.attrs["kinetic_energy_last"] == pytest.approx(float(ke.sum()) * 0.05 * 0.05, rel=1e-12)
+    assert 0.0 <= heap.attrs["kinetic_energy_last_deposit"] <= heap.attrs["kinetic_energy_last"]
+    assert "kinetic_energy_last_relative" not in heap.attrs  # no settling criterion: no peak to divide by
+
+
+def test_kinetic_energy_left_is_split_between_the_deposit_and_the_cells_above():
+    """Two moving cells, one of the deposit (alpha 0.58 >= 0.3) and one partly filled (alpha 0.005):
+    each carries its own 1/2 rho u^2, divided by the run's peak."""
+    import xarray as xr
+
+    alpha = np.array([[[0.58, 0.005], [0.0, 0.0]]])
+    rho = 2700.0 * alpha
+    u = np.array([[[0.002, 0.0], [0.0, 0.0]]])
+    v = np.array([[[0.0, -0.35], [0.0, 0.0]]])
+    dims = ("time", "x", "y")
+    ds = xr.Dataset({"density": (dims, rho), "velocity_x": (dims, u), "velocity_y": (dims, v),
+                     "volume_fraction": (dims, alpha)}, attrs={"kinetic_energy_peak": 2.0})
+    out = repose.kinetic_energy_left(ds, 0.3, 0.01)
+    grains, dust = 0.5 * 1566.0 * 0.002 ** 2 * 0.01, 0.5 * 13.5 * 0.35 ** 2 * 0.01
+    assert out["kinetic_energy_last_deposit"] == pytest.approx(grains, rel=1e-12)
+    assert out["kinetic_energy_last"] == pytest.approx(grains + dust, rel=1e-12)
+    assert out["kinetic_energy_last_relative"] == pytest.approx((grains + dust) / 2.0, rel=1e-12)
+    assert out["kinetic_energy_last_deposit_relative"] == pytest.approx(grains / 2.0, rel=1e-12)
 
 
 @pytest.mark.xfail(strict=True, reason="measured: no variant of the model stands a 20 degree heap: with the acoustic "

@@ -107,6 +107,26 @@ def for_case(sim, ds) -> dict:
             out["surface_motion"] = float(np.max(np.abs(h - h0)))
             out["surface_motion_cells"] = out["surface_motion"] / sim.grid.dx[up]
             out["hold_time"] = float(ds.time.values[-1] - ds.time.values[k])
+    out.update(kinetic_energy_left(ds, level, sim.grid.cell_volume))
+    return out
+
+
+def kinetic_energy_left(ds, level, cell_volume, time=-1) -> dict:
+    """Where the kinetic energy of snapshot ``time`` is: ``kinetic_energy_last`` in all cells and
+    ``kinetic_energy_last_deposit`` in the cells of the deposit (volume fraction at least ``level``,
+    the free surface's ``alpha_c0/2``), per unit length in 2D; divided by ``kinetic_energy_peak``
+    (when the run has the settling criterion) as ``..._relative``.  The settling criterion
+    (``time.stop_kinetic_energy``) reads the total; the split says whether what is left moves
+    grains of the deposit or partly filled cells above and beside it (docs/piles.md)."""
+    snap = ds.isel(time=time)
+    speed2 = sum(snap[v] ** 2 for v in ("velocity_x", "velocity_y", "velocity_z") if v in snap)
+    ke = 0.5 * snap["density"] * speed2
+    total = float(ke.sum()) * cell_volume
+    grains = float(ke.where(snap["volume_fraction"] >= level, 0.0).sum()) * cell_volume
+    out = dict(kinetic_energy_last=total, kinetic_energy_last_deposit=grains)
+    peak = ds.attrs.get("kinetic_energy_peak")
+    if peak:
+        out.update(kinetic_energy_last_relative=total / peak, kinetic_energy_last_deposit_relative=grains / peak)
     return out
 
 
