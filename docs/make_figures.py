@@ -61,6 +61,7 @@ def main():
     slump(FIG / "slump_ballast.png")
     slump_dilatancy(FIG / "slump_dilatancy.png")
     repose_ballast(FIG / "repose_ballast.png")
+    collapse_shipped_set(FIG / "collapse_shipped_set.png")
     heaps_on_slump_faces(FIG / "heaps_on_slump_faces.png")
     heaps_first_order(FIG / "heaps_first_order.png")
     ballast_tracks(FIG / "ballast_vertical_stress.png")
@@ -818,6 +819,71 @@ def repose_ballast(path, runs=None):
     ax[0].set_ylim(25, 50)
     _flank_figure(fig, ax, path, "flank angle [deg]", "grains' rms speed [mm/s]",
                   "slump of a low block (a = 0.5), yield below the stress-ratio peak", 7)
+
+
+COLLAPSE_SHIPPED_GRIDS = {"48 x 20": ("48,20", 6.0), "96 x 40": ("96,40", 8.0), "192 x 80": ("192,80", 5.0)}
+
+
+def shipped_set_on_the_column():
+    """The case of ``column_collapse_ballast_2d`` (the tall column, a = 2) with the material, relaxation and
+    faces of the shipped ballast set (``repose_ballast_2d``)."""
+    import tomllib
+
+    column = tomllib.loads((ROOT / "examples" / "column_collapse_ballast_2d.toml").read_text())
+    shipped = tomllib.loads((ROOT / "examples" / "repose_ballast_2d.toml").read_text())
+    for section in ("material", "relaxation", "numerics"):
+        column[section] = shipped[section]
+    return column
+
+
+def collapse_shipped_set(path, runs=None):
+    """The tall column with the shipped ballast set and its faces (``shipped_set_on_the_column``) on three
+    grids: flank angle against time, and the deposit's surface at the end with the column (docs/piles.md,
+    "The shipped set on the tall collapse"; about 40 minutes on 2 cores).  ``runs``: the datasets by the
+    labels of ``COLLAPSE_SHIPPED_GRIDS``, if already computed."""
+    import matplotlib.pyplot as plt
+
+    from hertzflow.analysis import repose
+
+    case = shipped_set_on_the_column()
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4))
+    print("| grid | to [s] | flank over each second from 2 s [deg] | top / foot at the end [m] "
+          "| KE left / peak: all cells, deposit |")
+    print("|---|---|---|---|---|")
+    for label, (cells, end) in COLLAPSE_SHIPPED_GRIDS.items():
+        ds = runs[label] if runs is not None else run(case, [f"grid.cells=[{cells}]", f"time.end={end}",
+                                                             f"time.outputs={int(10 * end)}"])
+        t = ds.time.values
+        level = 0.5 * float(ds.attrs["critical_volume_fraction"])
+        angle = _flank_angles(ds, level)
+        spans = []
+        for a in range(2, int(round(t[-1]))):
+            x = angle[(t >= a - 1e-9) & (t <= a + 1 + 1e-9)]
+            spans.append(f"{np.nanmin(x):.1f}-{np.nanmax(x):.1f}")
+        r, h = repose.deposit(ds, 1, [0.0], level, time=-1)
+        order = np.argsort(r)
+        cell = float(ds.y.values[1] - ds.y.values[0])
+        left = repose.kinetic_energy_left(ds, level, cell * float(ds.x.values[1] - ds.x.values[0]))
+        print(f"| {label} | {t[-1]:g} | {', '.join(spans)} | {h.max():.3f} / {r[h > 0.5 * cell].max():.3f} "
+              f"| {left['kinetic_energy_last_relative']:.1e}, {left['kinetic_energy_last_deposit_relative']:.1e} |")
+        ax[0].plot(t, angle, "-", label=label)
+        ax[1].plot(r[order], h[order], "-", label=f"{label}, t = {t[-1]:g} s")
+    r0, h0 = repose.deposit(ds, 1, [0.0], level, time=0)
+    order = np.argsort(r0)
+    ax[1].plot(r0[order], h0[order], "k:", label="the column at t = 0")
+    ax[1].set_aspect("equal")
+    ax[1].set_xlabel("x [m]")
+    ax[1].set_ylabel("surface height [m]")
+    ax[1].legend(fontsize=8)
+    ax[0].set_ylim(25, 60)
+    fig.suptitle("Tall column (a = 2) of the shipped ballast set: flank angle (left) and deposit (right)", fontsize=10)
+    ax[0].axhspan(35, 45, color="0.9", label="railway ballast, 35-45 deg")
+    ax[0].set_xlabel("time [s]")
+    ax[0].set_ylabel("flank angle [deg]")
+    ax[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
 
 
 def heaps_on_slump_faces(path, runs=None, slump_angle=None):

@@ -631,6 +631,41 @@ def test_shipped_ballast_set_gives_a_flank_of_35_to_45_degrees(repose_ballast):
     assert np.sqrt(np.mean((last.velocity_x.values ** 2 + last.velocity_y.values ** 2)[grains])) < 3e-3
 
 
+def _shipped_set_on_the_column():
+    """column_collapse_ballast_2d's tall column (a = 2) with the material, relaxation and faces of the shipped
+    ballast set (repose_ballast_2d); docs/make_figures.shipped_set_on_the_column builds the same case."""
+    import tomllib
+
+    from conftest import EXAMPLES
+
+    column = tomllib.loads((EXAMPLES / "column_collapse_ballast_2d.toml").read_text())
+    shipped = tomllib.loads((EXAMPLES / "repose_ballast_2d.toml").read_text())
+    for section in ("material", "relaxation", "numerics"):
+        column[section] = shipped[section]
+    return column
+
+
+@pytest.mark.slow
+def test_shipped_ballast_set_on_the_tall_collapse_gives_a_ballast_flank(tmp_path):
+    """The shipped set on the tall column (0.4 m high, 0.2 m half-width), 96 x 40 cells to 4 s (about four
+    minutes here): the column falls to 0.29-0.31 m, and every snapshot over 3-4 s has its flank in the 35-45
+    degree range of ballast, with the grains in contact creeping at under 6 mm/s.  Measured: 37.4-38.5 degrees,
+    top 0.297 m, 4.2 mm/s; 37.1-37.8 from 4 to 8 s; on 192 x 80 the deposit's surface is the same to a cell,
+    its fitted flank 33.8-34.5 at 2-5 s (docs/piles.md, "The shipped set on the tall collapse")."""
+    from hertzflow.simulation import run
+
+    ds = run(_shipped_set_on_the_column(), ["grid.cells=[96,40]", "time.end=4.0", "time.outputs=40"],
+             output=tmp_path)
+    assert ds.attrs["status"] == "completed"
+    r, h = repose.deposit(ds, 1, [0.0], 0.3, time=-1)
+    assert 0.29 <= h.max() <= 0.31, h.max()
+    flanks = _late_flanks(ds, 3.0)
+    assert np.all((flanks >= 35.0) & (flanks <= 45.0)), flanks
+    last = ds.isel(time=-1)
+    grains = last.volume_fraction.values > 0.3
+    assert np.sqrt(np.mean((last.velocity_x.values ** 2 + last.velocity_y.values ** 2)[grains])) < 6e-3
+
+
 def test_mohr_coulomb_slope_is_the_mohr_circle_through_the_slope_plane():
     """A stress at yield built from (phi, K, the slope the formula gives) has q/p = sin phi; K = 1 gives
     tan t = sin phi, and the steepest slope, t = phi, needs K = (1 + sin^2 phi) / cos^2 phi."""
