@@ -141,6 +141,25 @@ def test_heap_run_reports_its_deposit(heap):
     assert heap.attrs["kinetic_energy_last"] == pytest.approx(float(ke.sum()) * 0.05 * 0.05, rel=1e-12)
     assert 0.0 <= heap.attrs["kinetic_energy_last_deposit"] <= heap.attrs["kinetic_energy_last"]
     assert "kinetic_energy_last_relative" not in heap.attrs  # no settling criterion: no peak to divide by
+    (line,) = repose.summary(heap.attrs)  # what hertzflow run prints: no criterion, no settling line
+    assert line.startswith(f"angle of repose: {heap.attrs['angle_of_repose']:.1f} deg")
+
+
+def test_deposit_summary_says_whether_and_when_the_run_settled():
+    fit = dict(angle_of_repose=37.84, repose_fit_r0=0.181, repose_fit_r1=0.369, angle_of_repose_residual=0.0064,
+               deposit_height=0.294, kinetic_energy_peak=7.27)
+    left = dict(kinetic_energy_last_relative=1.4e-3, kinetic_energy_last_deposit_relative=4.6e-5)
+    angle, moving = repose.summary(dict(fit, settled=0, **left))
+    assert angle == ("angle of repose: 37.8 deg (flank fit from r = 0.181 to 0.369 m, rms residual 6.4 mm), "
+                     "deposit height 0.294 m")
+    assert moving == "not settled (time.stop_kinetic_energy): the kinetic energy left is 1.4e-03 of its peak, 4.6e-05 in the deposit"
+    _, held = repose.summary(dict(fit, settled=1, settled_time=2.5, hold_time=1.0, surface_motion_cells=0.25, **left))
+    assert held == "settled at t = 2.5 s; over the next 1 s its surface moved 0.25 cells"
+    assert repose.summary({"l1_error_density": 1e-3}) == []  # not a deposit
+    no_criterion = {k: v for k, v in fit.items() if k != "kinetic_energy_peak"}
+    (early,) = repose.summary(dict(no_criterion, angle_of_repose=float("nan")))
+    assert early == ("angle of repose: not measured (fewer than 3 surface points on the middle of the flank), "
+                     "deposit height 0.294 m")
 
 
 def test_kinetic_energy_left_is_split_between_the_deposit_and_the_cells_above():

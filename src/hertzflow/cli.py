@@ -157,6 +157,10 @@ def _dispatch(args) -> int:
             frac = ds.non_hyperbolic.mean([d for d in ds.non_hyperbolic.dims if d != "time"]).values
             print(f"cells outside the hyperbolic region: {frac[-1]:.2%} at the end, at most {frac.max():.2%} "
                   "(field non_hyperbolic in every snapshot)")
+        from .analysis import repose
+
+        for line in repose.summary(ds.attrs):
+            print(line)
         errs = {k: v for k, v in ds.attrs.items() if k.startswith("l1_error_")}
         if errs:
             print("L1 error vs exact (relative to wave amplitude): " + ", ".join(f"{k[9:]} {v:.3e}" for k, v in errs.items()))

@@ -130,6 +130,30 @@ def kinetic_energy_left(ds, level, cell_volume, time=-1) -> dict:
     return out
 
 
+def summary(attrs) -> list[str]:
+    """Lines that ``hertzflow run`` prints for a deposit result (the attributes of ``for_case`` and the
+    settling criterion); empty for other results."""
+    if "angle_of_repose" not in attrs:
+        return []
+    if np.isfinite(attrs["angle_of_repose"]):
+        fit = (f"{attrs['angle_of_repose']:.1f} deg (flank fit from r = {attrs['repose_fit_r0']:.3f} to "
+               f"{attrs['repose_fit_r1']:.3f} m, rms residual {1e3 * attrs['angle_of_repose_residual']:.1f} mm)")
+    else:
+        fit = "not measured (fewer than 3 surface points on the middle of the flank)"
+    lines = [f"angle of repose: {fit}, deposit height {attrs['deposit_height']:.3f} m"]
+    if "kinetic_energy_peak" in attrs:
+        if attrs.get("settled"):
+            line = f"settled at t = {attrs['settled_time']:.4g} s"
+            if "surface_motion_cells" in attrs:
+                line += f"; over the next {attrs['hold_time']:.4g} s its surface moved {attrs['surface_motion_cells']:.2f} cells"
+            lines.append(line)
+        else:
+            lines.append("not settled (time.stop_kinetic_energy): the kinetic energy left is "
+                         f"{attrs['kinetic_energy_last_relative']:.1e} of its peak, "
+                         f"{attrs['kinetic_energy_last_deposit_relative']:.1e} in the deposit")
+    return lines
+
+
 @dataclasses.dataclass
 class FlankStress:
     """The stress under a 2D flank, in the frame of the fitted slope, per band of depth below the surface."""
