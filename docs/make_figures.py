@@ -644,11 +644,7 @@ def slump(path, runs=None):
           "| mass out of contact at 0.3 s / end | its share of the momentum at 0.3 s / end | grains' rms speed at the end [mm/s] |")
     print("|---|---|---|---|---|---|---|")
     for label, (cells, end) in SLUMP_GRIDS.items():
-        ds = runs[label] if runs is not None else run(case, [f"grid.cells=[{cells}]", f"time.end={end}",
-                                                             f"time.outputs={int(10 * end)}"])
-        t = ds.time.values
-        level = 0.5 * float(ds.attrs["critical_volume_fraction"])
-        angle = _flank_angles(ds, level)
+        ds, t, level, angle = _grid_run(case, runs, label, cells, end)
         dust = (ds.volume_fraction < level)
         speed = np.sqrt(ds.velocity_x ** 2 + ds.velocity_y ** 2)
         mass = (ds.density.where(dust).sum(("x", "y")) / ds.density.sum(("x", "y"))).values
@@ -757,13 +753,7 @@ def slump_dilatancy(path, runs=None, end=4.0, shown="psi 15, zeta_max 0.5"):
     ax[2].set_xlim(0.0, 0.7)
     ax[2].set_ylim(0.0, 0.25)
     ax[2].set_title(f"{name}, t = {float(s.time):.1f} s", fontsize=9)
-    ax[0].axhspan(35, 45, color="0.9", label="railway ballast, 35-45 deg")
-    ax[0].set_xlabel("time [s]")
-    ax[0].set_ylabel("flank angle [deg]")
-    ax[0].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    _save_with_flank_panel(fig, ax[0], path, 7)
 
 
 #: the slump with yield below the stress-ratio peak: label -> (case, overrides, end [s]); ``examples/repose_ballast_2d.toml``
@@ -851,11 +841,7 @@ def collapse_shipped_set(path, runs=None):
           "| KE left / peak: all cells, deposit |")
     print("|---|---|---|---|---|")
     for label, (cells, end) in COLLAPSE_SHIPPED_GRIDS.items():
-        ds = runs[label] if runs is not None else run(case, [f"grid.cells=[{cells}]", f"time.end={end}",
-                                                             f"time.outputs={int(10 * end)}"])
-        t = ds.time.values
-        level = 0.5 * float(ds.attrs["critical_volume_fraction"])
-        angle = _flank_angles(ds, level)
+        ds, t, level, angle = _grid_run(case, runs, label, cells, end)
         spans = []
         for a in range(2, int(round(t[-1]))):
             x = angle[(t >= a - 1e-9) & (t <= a + 1 + 1e-9)]
@@ -877,13 +863,7 @@ def collapse_shipped_set(path, runs=None):
     ax[1].legend(fontsize=8)
     ax[0].set_ylim(25, 60)
     fig.suptitle("Tall column (a = 2) of the shipped ballast set: flank angle (left) and deposit (right)", fontsize=10)
-    ax[0].axhspan(35, 45, color="0.9", label="railway ballast, 35-45 deg")
-    ax[0].set_xlabel("time [s]")
-    ax[0].set_ylabel("flank angle [deg]")
-    ax[0].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    _save_with_flank_panel(fig, ax[0], path, 8)
 
 
 def heaps_on_slump_faces(path, runs=None, slump_angle=None):
@@ -920,6 +900,15 @@ def heaps_on_slump_faces(path, runs=None, slump_angle=None):
     plt.close(fig)
 
 
+def _grid_run(case, runs, label, cells, end):
+    """One grid of a grid study: ``runs[label]`` if given, else ``case`` run to ``end`` on ``cells`` (10 snapshots
+    a second); with its times, free-surface level and flank angles."""
+    ds = runs[label] if runs is not None else run(case, [f"grid.cells=[{cells}]", f"time.end={end}",
+                                                         f"time.outputs={int(10 * end)}"])
+    level = 0.5 * float(ds.attrs["critical_volume_fraction"])
+    return ds, ds.time.values, level, _flank_angles(ds, level)
+
+
 def _flank_angles(ds, level):
     """The fitted flank angle [deg] of every snapshot of a 2D deposit (pile axis at x = 0, surface at ``level``)."""
     from hertzflow.analysis import repose
@@ -933,6 +922,19 @@ def _grains_rms_speed(ds, k, level):
     s = ds.isel(time=k)
     grains = s.volume_fraction.values > level
     return float(np.sqrt(np.mean((s.velocity_x.values ** 2 + s.velocity_y.values ** 2)[grains])))
+
+
+def _save_with_flank_panel(fig, ax, path, legend):
+    """Finish a figure's flank-angle-against-time panel ``ax`` (with the ballast range) and save the figure."""
+    import matplotlib.pyplot as plt
+
+    ax.axhspan(35, 45, color="0.9", label="railway ballast, 35-45 deg")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("flank angle [deg]")
+    ax.legend(fontsize=legend)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
 
 
 def _flank_figure(fig, ax, path, left, right, title, legend):
