@@ -650,6 +650,23 @@ def test_shipped_ballast_set_gives_a_flank_of_35_to_45_degrees(repose_ballast):
     assert np.sqrt(np.mean((last.velocity_x.values ** 2 + last.velocity_y.values ** 2)[grains])) < 3e-3
 
 
+@pytest.mark.slow
+def test_kinetic_energy_left_in_the_shipped_slump_is_that_of_cells_falling_at_sqrt_g_dy(repose_ballast):
+    """What the settling criterion sees at the end of the shipped set's slump: over 90 % of the kinetic energy
+    is outside the deposit, in partly filled cells above the surface, and they fall at the speed at which the
+    ram pressure of their pressureless collision with the cell below, rho u^2, carries their weight over a
+    cell, sqrt(g dy) (measured at 6 s: 98 % at 0.338 m/s against 0.350; 0.244 against 0.248 on the tall
+    column's 192 x 80 cells; docs/piles.md, "Where the kinetic energy left is")."""
+    ds = repose_ballast
+    assert ds.attrs["kinetic_energy_last_deposit"] < 0.1 * ds.attrs["kinetic_energy_last"]
+    last = ds.isel(time=-1)
+    ke = (0.5 * last.density * (last.velocity_x ** 2 + last.velocity_y ** 2)).values
+    outside = ke * (last.volume_fraction.values < 0.5 * ds.attrs["critical_volume_fraction"])
+    fall = float((outside * -last.velocity_y.values).sum() / outside.sum())
+    dy = float(ds.y.values[1] - ds.y.values[0])
+    assert fall == pytest.approx(np.sqrt(9.81 * dy), rel=0.05), fall
+
+
 def _shipped_set_on_the_column():
     """column_collapse_ballast_2d's tall column (a = 2) with the material, relaxation and faces of the shipped
     ballast set (repose_ballast_2d); docs/make_figures.shipped_set_on_the_column builds the same case."""
