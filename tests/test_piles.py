@@ -156,6 +156,8 @@ def test_deposit_summary_says_whether_and_when_the_run_settled():
     _, held = repose.summary(dict(fit, settled=1, settled_time=2.5, hold_time=1.0, surface_motion_cells=0.25, **left))
     assert held == "settled at t = 2.5 s; over the next 1 s its surface moved 0.25 cells"
     assert repose.summary({"l1_error_density": 1e-3}) == []  # not a deposit
+    _, still = repose.summary(dict(fit, kinetic_energy_peak=0.0, settled=0))  # never moved: no relative values
+    assert still == "not settled (time.stop_kinetic_energy): no kinetic energy so far"
     no_criterion = {k: v for k, v in fit.items() if k != "kinetic_energy_peak"}
     (early,) = repose.summary(dict(no_criterion, angle_of_repose=float("nan")))
     assert early == ("angle of repose: not measured (fewer than 3 surface points on the middle of the flank), "

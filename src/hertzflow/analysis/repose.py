@@ -147,10 +147,12 @@ def summary(attrs) -> list[str]:
             if "surface_motion_cells" in attrs:
                 line += f"; over the next {attrs['hold_time']:.4g} s its surface moved {attrs['surface_motion_cells']:.2f} cells"
             lines.append(line)
-        else:
+        elif "kinetic_energy_last_relative" in attrs:  # (a peak of exactly 0: nothing to divide by)
             lines.append("not settled (time.stop_kinetic_energy): the kinetic energy left is "
                          f"{attrs['kinetic_energy_last_relative']:.1e} of its peak, "
                          f"{attrs['kinetic_energy_last_deposit_relative']:.1e} in the deposit")
+        else:
+            lines.append("not settled (time.stop_kinetic_energy): no kinetic energy so far")
     return lines
 
 
