@@ -58,10 +58,16 @@ def case_dict(name):
     return tomllib.loads((EXAMPLES / f"{name}.toml").read_text())
 
 
-#: the modules with the longest runs, collected first: with pytest-xdist (one work unit per worker at a
-#: time) a long unit started last would run alone while the other workers idle
-FIRST = ("test_examples.py", "test_ballast.py", "test_piles.py", "test_numerics.py", "test_parallel.py",
-         "test_boundaries.py", "test_hyperelastic.py", "test_static_bound.py", "test_elastodynamics.py")
+#: the modules with the longest runs, longest first (their measured CI time, 2026-12-24: 233 s for
+#: test_elastodynamics, 165 s over the four tests of test_parallel, then 99, 95, 92, ...).  pytest-xdist
+#: hands out work units in this order (``--no-loadscope-reorder`` in pyproject.toml: its default reorder
+#: puts the modules with the most tests first, and so every one-test unit of SPREAD last, where a 110 s
+#: one ran alone at the end), one unit per worker at a time, so a long unit started last would run alone
+#: while the other worker idles
+FIRST = ("test_elastodynamics.py", "test_parallel.py", "test_ballast.py", "test_numerics.py", "test_hyperelastic.py",
+         "test_piles.py", "test_examples.py", "test_static_bound.py", "test_well_balanced.py",
+         "test_constrained_transport.py", "test_boundaries.py", "test_dilatancy.py", "test_positivity.py",
+         "test_bench.py", "test_cli_config.py", "test_restart.py", "test_properties.py", "test_verification.py")
 #: modules whose tests share nothing (no module fixture, no compiled step): each test is its own work unit
 SPREAD = ("test_examples.py", "test_parallel.py", "test_static_bound.py")
 

@@ -55,32 +55,28 @@ def test_four_cpu_devices_equal_one_to_round_off():
         assert out[d]["auto_devices"] == 4 and out[d]["auto_equal"]
 
 
-GRANULAR = r"""
-import json, sys
-import numpy as np
-import jax
-from hertzflow.simulation import run
-examples = sys.argv[1]
-# the railway tracks (granular model with the shear term, gravity, acoustic flux, loose-grain relaxation,
-# sleeper loads from t = 0, no-slip subgrade), split along the track: the first 8 and 16 steps of the load
-cases = {
+#: the railway tracks (granular model with the shear term, gravity, acoustic flux, loose-grain relaxation,
+#: sleeper loads from t = 0, no-slip subgrade), split along the track: the first 8 and 16 steps of the load.
+#: The 3D piece is that of tests/test_examples.py's fingerprint: its one-device run, here in the test's own
+#: process, loads that compiled loop from the session's compilation cache when the fingerprint ran first
+#: (and stores it otherwise); the split runs are compiled in the 4-device subprocess.
+TRACKS = {
     "ballast_track_2d": {"grid.cells": [64, 8], "time.end": 0.0005, "time.outputs": 1,
                          "boundary.y_upper.start": 0.0, "output.probes": []},
     "ballast_track_3d": {"grid.upper": [2.0, 0.4, 0.6], "grid.cells": [40, 8, 12], "time.end": 0.0005,
                          "time.outputs": 1, "boundary.y_upper.number": 2, "boundary.y_upper.extent": [0.1, 0.5],
                          "boundary.y_upper.start": 0.0, "output.probes": []},
 }
-out = {"devices": len(jax.devices())}
+
+GRANULAR = r"""
+import json, sys
+import jax
+from hertzflow.simulation import run
+examples, cases, out = sys.argv[1], json.loads(sys.argv[2]), sys.argv[3]
 for name, ov in cases.items():
-    one = run(f"{examples}/{name}.toml", dict(ov, **{"parallel.devices": 1}))
     many = run(f"{examples}/{name}.toml", dict(ov, **{"parallel.devices": 4}))
-    # per field, the largest difference, and that over the field's largest magnitude
-    absolute = {v: float(np.max(np.abs(one[v].values - many[v].values))) for v in one.data_vars}
-    rel = {v: absolute[v] / (float(np.max(np.abs(one[v].values))) + 1e-300) for v in one.data_vars}
-    moved = float(np.max(np.abs(one.velocity_y.values[-1])))
-    out[name] = {"rel": rel, "abs": absolute, "steps": [one.attrs["steps"], many.attrs["steps"]], "used": int(many.attrs["devices_used"]),
-                 "moved": moved}
-print(json.dumps(out))
+    many.to_netcdf(f"{out}/{name}.nc")
+print(json.dumps({"devices": len(jax.devices())}))
 """
 
 
@@ -98,26 +94,38 @@ GRANULAR_TOLERANCE = {"shear_strain": 1e-5}
 GRANULAR_ABSOLUTE = {"distortion_volume_error": 1e-13}
 
 
-def test_granular_tracks_on_four_devices_equal_one():
+def test_granular_tracks_on_four_devices_equal_one(tmp_path):
     """The granular model split over 4 CPU devices, in 2D and 3D, equals one device to round-off as the
     fields' conditioning amplifies it: within 1e-8 of each field's scale (measured at most 4.3e-11 over
     these 8 and 16 steps; ``GRANULAR_TOLERANCE`` above).  Over longer runs the two drift apart as far as
     the case amplifies round-off: after 536 steps of the 2D track and 150 of the 3D one the largest
     difference, in the shear strain, is 1.9e-5 and 4.3e-5 of its scale, where a 1e-13 relative
     change of gravity on one device moves it by 3.0e-5 and 4.0e-5 (docs/parallel.md)."""
+    import numpy as np
+    import xarray as xr
+    from hertzflow.simulation import run
+
     env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=4")
-    r = subprocess.run([sys.executable, "-c", GRANULAR, str(EXAMPLES)], capture_output=True, text=True, env=env,
-                       timeout=600)
-    assert r.returncode == 0, r.stderr[-2000:]
-    out = json.loads(r.stdout.strip().splitlines()[-1])
-    assert out["devices"] == 4
-    for name in ("ballast_track_2d", "ballast_track_3d"):
-        assert out[name]["used"] == 4 and out[name]["steps"][0] == out[name]["steps"][1] >= 8, out[name]
-        assert out[name]["moved"] > 1e-4, out[name]  # the sleepers have set the bed moving
-        for v, rel in out[name]["rel"].items():
+    split = subprocess.Popen([sys.executable, "-c", GRANULAR, str(EXAMPLES), json.dumps(TRACKS), str(tmp_path)],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        ones = {name: run(EXAMPLES / f"{name}.toml", dict(ov, **{"parallel.devices": 1})) for name, ov in TRACKS.items()}
+        stdout, stderr = split.communicate(timeout=600)
+    finally:
+        split.kill()
+    assert split.returncode == 0, stderr[-2000:]
+    assert json.loads(stdout.strip().splitlines()[-1])["devices"] == 4
+    for name, one in ones.items():
+        with xr.open_dataset(tmp_path / f"{name}.nc") as f:
+            many = f.load()
+        assert int(many.attrs["devices_used"]) == 4 and one.attrs["steps"] == many.attrs["steps"] >= 8, name
+        assert float(np.max(np.abs(one.velocity_y.values[-1]))) > 1e-4, name  # the sleepers have set the bed moving
+        for v in one.data_vars:
+            diff = float(np.max(np.abs(one[v].values - many[v].values)))
             if v in GRANULAR_ABSOLUTE:
-                assert out[name]["abs"][v] < GRANULAR_ABSOLUTE[v], (name, v, out[name]["abs"][v])
+                assert diff < GRANULAR_ABSOLUTE[v], (name, v, diff)
                 continue
+            rel = diff / (float(np.max(np.abs(one[v].values))) + 1e-300)  # over the field's largest magnitude
             assert rel < GRANULAR_TOLERANCE.get(v, 1e-8), (name, v, rel)
 
 
