@@ -27,6 +27,8 @@ Geometric (initial-stress) terms are left out: they are of order ``p / G`` (1e-4
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 
@@ -81,6 +83,19 @@ def bed_profile(eq, heights, thickness, gravity=9.81):
     if worst > 1e-3:
         raise ValueError(f"bed_profile: the tangent stiffness is not isotropic (relative deviation {worst:.1e})")
     return rho, lam + g, g
+
+
+@functools.cache
+def _blas_controller():
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
+def _one_blas_thread():
+    """A context with one BLAS thread.  The controller finds the loaded libraries once: a
+    ``threadpool_limits`` per call scans them every time (a quarter of an 800-mode layer's time)."""
+    return _blas_controller().limit(limits=1, user_api="blas")
 
 
 def half_sine_response(omega, t, duration):
@@ -175,10 +190,9 @@ class LayerModes:
     def _modes(self, n):
         if n not in self._eig:
             from scipy import linalg
-            from threadpoolctl import threadpool_limits
 
             K, M = self._matrices(n)
-            with threadpool_limits(1, user_api="blas"):  # small matrices: threads only contend
+            with _one_blas_thread():  # small matrices: threads only contend
                 w2, phi = linalg.eigh(K, M)
             self._eig[n] = (np.sqrt(np.maximum(w2, 0.0)), phi)
         return self._eig[n]
@@ -302,14 +316,12 @@ class BoxModes(LayerModes):
         """Per batch of pairs: ``(index, omega, phi)`` with ``K phi = omega^2 M phi``, ``phi^T M phi =
         1`` (all unknowns: at ``k = 0`` the ``U`` modes are not loaded and do not enter a stress)."""
         if self._batches is None:
-            from threadpoolctl import threadpool_limits
-
             M = self._parts[3]
             Linv = np.linalg.inv(np.linalg.cholesky(M))
             self._batches = []
             # one BLAS thread: on 96 x 96 matrices OpenBLAS's threads only contend (3 s against 50 s
             # beside a running solver, measured)
-            with threadpool_limits(1, user_api="blas"):
+            with _one_blas_thread():
                 for lo in range(0, len(self.kk), chunk):
                     idx = np.arange(lo, min(lo + chunk, len(self.kk)))
                     w2, Q = np.linalg.eigh(Linv @ self._stiffness(self.kk[idx]) @ Linv.T)
