@@ -17,6 +17,7 @@ import tomli_w
 import xarray as xr
 
 from conftest import EXAMPLES
+from pieces import TRACK_3D_PIECE
 from hertzflow.analysis import track
 
 COARSE_2D = {"grid.cells": [132, 16], "time.end": 0.125, "time.outputs": 25}
@@ -360,11 +361,7 @@ def test_3d_sleeper_load_spreads_as_a_strip_between_walls(tmp_path):
     78.2, 49.6, 31.5 (docs/ballast.md)."""
     from hertzflow.simulation import run
 
-    probes = [{"name": f"s1_{k}", "position": [0.6, y, 0.3]} for k, y in (("a", 0.2875), ("b", 0.1875), ("c", 0.0625))]
-    ds = run(EXAMPLES / "ballast_track_3d.toml",
-             {"grid.upper": [2.0, 0.4, 0.6], "grid.cells": [40, 8, 12], "time.end": 0.008, "time.outputs": 1,
-              "boundary.y_upper.number": 2, "boundary.y_upper.extent": [0.1, 0.5], "boundary.y_upper.start": 0.0,
-              "output.probes": probes}, output=tmp_path)
+    ds = run(EXAMPLES / "ballast_track_3d.toml", dict(TRACK_3D_PIECE, **{"time.end": 0.008}), output=tmp_path)
     depth = np.asarray(ds.attrs["probe_depth"])
     np.testing.assert_allclose(depth, [0.125, 0.225, 0.325])
     sv = np.asarray(ds.attrs["first_peak_vertical_stress"])

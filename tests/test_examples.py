@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pieces import TRACK_3D_PIECE
+
 HERE = Path(__file__).resolve().parent
 REFERENCE = HERE / "regression" / "examples.json"
 EXAMPLES = HERE.parent / "examples"
@@ -20,11 +22,9 @@ COARSE = {"riemann_1d": [500], "sod": [200], "simple_wave_1d": [100], "shear_ban
           # (to 0.01 s: at 0.03 s the rattling surface cells make the fingerprint chaotic, a 1e-13
           # relative change of gravity moving the extreme stresses by 43 % of their scale)
           "ballast_track_2d": {"grid.cells": [66, 8], "time.end": 0.01, "time.outputs": 3},
-          # (2 ms of the first pulse, no probes: compiling the 3D output fields for the probe samples would
-          # take another 25 s here)
-          "ballast_track_3d": {"grid.upper": [2.0, 0.4, 0.6], "grid.cells": [40, 8, 12], "time.end": 0.002,
-                               "time.outputs": 1, "boundary.y_upper.number": 2, "boundary.y_upper.extent": [0.1, 0.5],
-                               "boundary.y_upper.start": 0.0, "output.probes": []}}
+          # (2 ms of the first pulse, with the probes of tests/test_ballast.py's strip test, which runs the same
+          # piece: the two share one compiled loop and output fields, tests/pieces.py)
+          "ballast_track_3d": dict(TRACK_3D_PIECE, **{"time.end": 0.002})}
 
 # deposits: a short, coarse collapse (tests/test_piles.py checks their physics and measurements)
 COARSE.update({

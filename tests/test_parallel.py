@@ -9,6 +9,7 @@ import sys
 import pytest
 
 from conftest import EXAMPLES
+from pieces import TRACK_3D_PIECE
 from hertzflow.io.config import CaseError
 from hertzflow.simulation import Simulation
 
@@ -57,15 +58,14 @@ def test_four_cpu_devices_equal_one_to_round_off():
 
 #: the railway tracks (granular model with the shear term, gravity, acoustic flux, loose-grain relaxation,
 #: sleeper loads from t = 0, no-slip subgrade), split along the track: the first 8 and 16 steps of the load.
-#: The 3D piece is that of tests/test_examples.py's fingerprint: its one-device run, here in the test's own
-#: process, loads that compiled loop from the session's compilation cache when the fingerprint ran first
-#: (and stores it otherwise); the split runs are compiled in the 4-device subprocess.
+#: The 3D piece is tests/pieces.py's, whose one-device run, here in the test's own process, shares its
+#: compiled loop with the strip test and the fingerprint through the session's compilation cache; the
+#: split runs are compiled in the 4-device subprocess (the probes are recorded, not compared: they are in
+#: the NetCDF file, not in the dataset a run returns without an output folder).
 TRACKS = {
     "ballast_track_2d": {"grid.cells": [64, 8], "time.end": 0.0005, "time.outputs": 1,
                          "boundary.y_upper.start": 0.0, "output.probes": []},
-    "ballast_track_3d": {"grid.upper": [2.0, 0.4, 0.6], "grid.cells": [40, 8, 12], "time.end": 0.0005,
-                         "time.outputs": 1, "boundary.y_upper.number": 2, "boundary.y_upper.extent": [0.1, 0.5],
-                         "boundary.y_upper.start": 0.0, "output.probes": []},
+    "ballast_track_3d": dict(TRACK_3D_PIECE, **{"time.end": 0.0005}),
 }
 
 GRANULAR = r"""
