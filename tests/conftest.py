@@ -13,16 +13,6 @@ if "HERTZFLOW_COMPILATION_CACHE" not in os.environ:
 else:
     _SESSION_CACHE = None
 
-# One core per pytest-xdist worker (before JAX starts: XLA:CPU sizes its thread pool by the cores a process
-# may use).  The tests mostly compile, which is single-threaded, and run small grids; two workers with two
-# threads each on two cores spent a third more CPU time for no speed (tests/test_hyperelastic.py alone:
-# 132 s of CPU in 113 s on both cores, 101 s in 105 s on one).  Subprocesses inherit the worker's core.
-_WORKER, _WORKERS = os.environ.get("PYTEST_XDIST_WORKER", ""), int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
-if _WORKER.startswith("gw") and _WORKERS > 1 and hasattr(os, "sched_setaffinity"):
-    _CORES = sorted(os.sched_getaffinity(0))
-    if len(_CORES) >= _WORKERS:
-        os.sched_setaffinity(0, _CORES[int(_WORKER[2:]) % _WORKERS::_WORKERS])
-
 import hertzflow  # noqa: E402,F401  (float64)
 
 import jax.monitoring  # noqa: E402
