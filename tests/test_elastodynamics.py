@@ -327,6 +327,8 @@ def test_box_modes_of_the_3d_bed_are_static_under_a_slow_pulse(reference_3d):
     assert 0.4 < -static[1, 2] < -static[1, 1] < -static[1, 0] < 1.0
 
 
+@pytest.mark.slow  # 85-100 s of CI's 2 cores (2026-12-24), the longest test; its 2D twin above and the 3D strip
+# test (tests/test_ballast.py, the same bed and sleeper faces in 3D) stay in CI
 def test_small_sleeper_pulse_in_3d_follows_linear_elastodynamics(reference_3d, tmp_path):
     """The 3D piece (2 x 0.4 x 0.6 m, 5 x 2.5 x 5 cm cells), one 0.25 x 0.4 m sleeper between walls 0.1 m
     from its ends, loaded by 10 Pa for 10 ms: the vertical stress under it at 0.11, 0.21 and 0.34 m
