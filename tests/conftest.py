@@ -62,7 +62,7 @@ def case_dict(name):
 #: test_elastodynamics, 165 s over the four tests of test_parallel, then 99, 95, 92, ...).  pytest-xdist
 #: hands out work units in this order (``--no-loadscope-reorder`` in pyproject.toml: its default reorder
 #: puts the modules with the most tests first, and so every one-test unit of SPREAD last, where a 110 s
-#: one ran alone at the end), one unit per worker at a time, so a long unit started last would run alone
+#: one ran alone at the end), two units queued per worker, so a long unit started last would run alone
 #: while the other worker idles
 FIRST = ("test_elastodynamics.py", "test_parallel.py", "test_ballast.py", "test_numerics.py", "test_hyperelastic.py",
          "test_piles.py", "test_examples.py", "test_static_bound.py", "test_well_balanced.py",
