@@ -44,6 +44,7 @@ nav:
       - column_collapse_2d: examples/column_collapse_2d.md
       - column_collapse_3d: examples/column_collapse_3d.md
       - column_collapse_ballast_2d: examples/column_collapse_ballast_2d.md
+      - dust_fall_2d: examples/dust_fall_2d.md
       - pile_stability_2d: examples/pile_stability_2d.md
       - repose_ballast_2d: examples/repose_ballast_2d.md
       - repose_study_2d: examples/repose_study_2d.md

@@ -58,6 +58,7 @@ def main():
     heap_first_order_grids()
     lateral_balance(FIG / "lateral_balance.png")
     collapse_first_order(FIG / "collapse_first_order.png")
+    dust_fall(FIG / "dust_fall.png")
     slump(FIG / "slump_ballast.png")
     slump_dilatancy(FIG / "slump_dilatancy.png")
     repose_ballast(FIG / "repose_ballast.png")
@@ -623,6 +624,41 @@ def collapse_first_order(path, runs=None):
 
 
 SLUMP_GRIDS = {"48 x 12": ("48,12", 10.0), "96 x 24 (the example)": ("96,24", 6.0), "192 x 48": ("192,48", 4.0)}
+
+
+def dust_fall(path, runs=None):
+    """``examples/dust_fall_2d.toml`` with both fluxes between loose cells (``numerics.loose_flux``) against the
+    sticky pressureless gas: centre of mass and kinetic energy against time (docs/piles.md, "The kinetic flux
+    between loose cells"; tests/test_piles.py checks the same numbers).  ``runs``: datasets by flux."""
+    import matplotlib.pyplot as plt
+
+    H, g = 0.3, 9.81
+    case = ROOT / "examples" / "dust_fall_2d.toml"
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    for flux in ("kinetic", "acoustic"):
+        ds = runs[flux] if runs is not None else run(case, [f'numerics.loose_flux="{flux}"'])
+        t, y = ds.time.values, ds.y.values
+        dx, dy = float(ds.x[1] - ds.x[0]), float(y[1] - y[0])
+        rho, v = ds.density.values, ds.velocity_y.values
+        m = rho.sum(axis=(1, 2))
+        ax[0].plot(t, 100 * (rho * y[None, None, :]).sum(axis=(1, 2)) / m, "o", ms=3, label=f"loose_flux = {flux}")
+        ax[1].semilogy(t[1:], (0.5 * (rho * v ** 2).sum(axis=(1, 2)) * dx * dy)[1:], "o", ms=3, label=flux)
+    tt = np.linspace(0.0, float(t[-1]), 400)
+    s = np.minimum(0.5 * g * tt ** 2, H)
+    rho0, width = 0.01 * 2700.0, float(ds.x.size) * dx
+    ax[0].plot(tt, 100 * ((H - s) ** 2 / 2 + s * dy / 2) / H, "k-", lw=1, label="sticky pressureless gas (exact)")
+    ke = 0.5 * rho0 * (H - s) * width * (g * tt) ** 2
+    ax[1].semilogy(tt[ke > 0], ke[ke > 0], "k-", lw=1, label="exact")
+    ax[0].set_ylabel("centre of mass [cm]")
+    ax[1].set_ylabel("kinetic energy [J/m]")
+    ax[1].set_ylim(1e-4, 1.0)
+    for a in ax:
+        a.set_xlabel("time [s]")
+        a.legend(fontsize=8)
+    ax[0].set_title("dust_fall_2d: a dust layer (alpha 0.01, 0.3 m) falls onto the floor", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
 
 
 def slump(path, runs=None):

@@ -32,6 +32,7 @@ COARSE.update({
     "column_collapse_3d": {"grid.cells": [12, 5, 12], "time.end": 0.1, "time.outputs": 2},
     "slump_ballast_2d": {"grid.cells": [24, 6], "time.end": 0.2, "time.outputs": 2},
     "repose_ballast_2d": {"grid.cells": [24, 6], "time.end": 0.2, "time.outputs": 2},
+    "dust_fall_2d": {},  # already small (4 x 40 cells, 0.4 s): the case of tests/test_piles.py's dust test
 })
 
 # Fingerprints that amplify round-off: a 1e-13 relative change of gravity moves their numbers by up to

@@ -674,6 +674,65 @@ def test_acoustic_flux_free_surface():
     np.testing.assert_allclose(f[3], A[0, 0] * (-sxx / (2700.0 * 0.62 * c)), rtol=1e-6)  # A_xx u*
 
 
+def test_kinetic_loose_flux_is_the_pressureless_gas_flux():
+    """``numerics.loose_flux = "kinetic"``: between two cells out of contact the flux is the kinetic flux of
+    pressureless gas, ``q_L max(u_nL, 0) + q_R min(u_nR, 0)`` (the distortion: ``A u`` of each side that
+    sends), with no traction, along either axis.  A dilute cell falling at ``sqrt(g dy)`` onto a denser loose
+    one crosses the face with all its mass and the momentum it carries, ``rho u^2``; the acoustic flux takes the
+    same momentum (the collision's ram pressure) with a few per cent of the mass, so the cell slows and hovers,
+    and it pulls separating loose cells together.  A face with grains in contact on
+    one side keeps the acoustic flux."""
+    import dataclasses
+
+    from hertzflow.numerics.fluxes import FLUXES
+
+    eq = Hyperelastic(material=granular(), gravity=(0.0, 0.0), dim=2)
+    kin = dataclasses.replace(eq, loose_flux="kinetic")
+    A1, A2 = np.array([[0.8, 0.1], [-0.05, 0.7]]), np.array([[3.0, -1.0], [0.5, 2.0]])
+
+    def expected(ql, qr, uL, uR, axis):
+        outL, outR = uL[axis] > 0, uR[axis] < 0
+        f = np.zeros(7)
+        for q, u, A, out in ((ql, uL, A1, outL), (qr, uR, A2, outR)):
+            if out:
+                f[:3] += np.asarray(q)[:3, 0] * u[axis]
+                f[[3 + axis, 5 + axis]] += A @ u  # row i of A carries (A u)_i in the column of the axis
+        return f
+
+    for axis in (0, 1):
+        # falling onto a denser loose cell at rest (the upper cell moves against the axis), colliding, separating
+        for nt_l, nt_r in (((0.0, 0.0), (-0.35, 0.1)), ((0.5, 0.3), (-0.3, -0.2)), ((-0.4, -0.2), (0.25, 0.1))):
+            uL, uR = (np.array(nt)[[axis, 1 - axis]] for nt in (nt_l, nt_r))  # (normal, tangential) -> (x, y)
+            ql, qr = _state(eq, 0.3, A1, uL)[:, None], _state(eq, 0.005, A2, uR)[:, None]
+            assert not bool(eq.in_contact(ql)[0]) and not bool(eq.in_contact(qr)[0])
+            f = np.asarray(FLUXES["acoustic"](kin, ql, qr, axis))[:, 0]
+            np.testing.assert_allclose(f, expected(ql, qr, uL, uR, axis), rtol=1e-13, atol=1e-300)
+        # the suspended cell: all its mass crosses with the kinetic flux, a few per cent with the acoustic one
+        uR = np.zeros(2)
+        uR[axis] = -np.sqrt(9.81 * 0.0125)
+        ql, qr = _state(eq, 0.3, A1)[:, None], _state(eq, 0.005, A2, uR)[:, None]
+        f_kin = np.asarray(FLUXES["acoustic"](kin, ql, qr, axis))[:, 0]
+        f_ac = np.asarray(FLUXES["acoustic"](eq, ql, qr, axis))[:, 0]
+        rho_r = float(qr[0, 0])
+        np.testing.assert_allclose(f_kin[0], rho_r * uR[axis], rtol=1e-13)
+        assert abs(f_ac[0]) < 0.05 * abs(f_kin[0])
+        # both take the ram pressure rho u^2 from it: with the kinetic flux its mass goes too, at its speed
+        np.testing.assert_allclose([f_kin[1 + axis], f_ac[1 + axis]], rho_r * uR[axis] ** 2, rtol=1e-10)
+        # separating: nothing crosses, no traction; the acoustic flux pulls (a tension -t* < 0)
+        uL, uR = np.zeros(2), np.zeros(2)
+        uL[axis], uR[axis] = -0.1, 0.2
+        ql, qr = _state(eq, 0.3, A1, uL)[:, None], _state(eq, 0.005, A2, uR)[:, None]
+        np.testing.assert_array_equal(np.asarray(FLUXES["acoustic"](kin, ql, qr, axis)), 0.0)
+        assert float(FLUXES["acoustic"](eq, ql, qr, axis)[1 + axis, 0]) < 0.0
+    # grains in contact on one side: the acoustic flux
+    A_c = (0.6001 / 0.6) ** 0.5 * np.eye(2)
+    dense, loose = _state(eq, 0.6001, A_c)[:, None], _state(eq, 0.3, A1, [-1.0, 0.2])[:, None]
+    assert bool(eq.in_contact(dense)[0])
+    for ql, qr in ((dense, loose), (loose, dense)):
+        np.testing.assert_array_equal(np.asarray(FLUXES["acoustic"](kin, ql, qr, 0)),
+                                      np.asarray(FLUXES["acoustic"](eq, ql, qr, 0)))
+
+
 @pytest.mark.parametrize("theta", [0.0, 0.01, 0.5])
 def test_acoustic_flux_traction_dissipation_weighs_the_traction_jump_of_the_face_velocity(theta):
     """``numerics.traction_dissipation = theta``: between two states at rest with different tractions (a

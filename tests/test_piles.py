@@ -521,6 +521,52 @@ def test_loose_friction_on_a_noslip_floor():
         np.testing.assert_allclose(out[1, 0, 0] / out[0, 0, 0], expected, rtol=1e-12)
 
 
+@pytest.fixture(scope="module")
+def dust_fall():
+    """examples/dust_fall_2d.toml (a dust layer, volume fraction 0.01, falling onto the floor; 4 x 40 cells)
+    with either flux between loose cells (``numerics.loose_flux``)."""
+    from conftest import EXAMPLES
+
+    return {flux: hertzflow.run(EXAMPLES / "dust_fall_2d.toml", [f'numerics.loose_flux="{flux}"'])
+            for flux in ("kinetic", "acoustic")}
+
+
+def test_dust_falls_onto_the_floor_as_a_sticky_pressureless_gas(dust_fall):
+    """Loose grains are a pressureless gas: a uniform dust layer of height ``H`` falls freely, all at
+    ``-g t``, and lands on the floor, where it stays (sticky particles: the exact solution of pressureless
+    gas dynamics).  With ``s = g t^2 / 2`` the airborne dust fills ``[0, H - s]`` and the landed part
+    ``s / H`` of the mass lies in the bottom cell, so the centre of mass is at
+    ``((H - s)^2 / 2 + s dy / 2) / H`` and the kinetic energy is ``rho_0 (H - s) W (g t)^2 / 2`` (``W``:
+    the strip's width); after ``sqrt(2 H / g)`` (0.247 s) nothing moves.  The kinetic flux between loose
+    cells (``numerics.loose_flux = "kinetic"``, the example's) follows this (measured: centre of mass
+    within 0.33 dy, kinetic energy within 2.2 % of its peak up to 0.21 s, none left from 0.29 s, mass
+    added by the vacuum 5e-7 of the total).  The acoustic flux holds the last dust above the floor by the
+    ram pressure of its collisions, falling at 0.33 m/s (``sqrt(g dy)`` = 0.31), and at 0.4 s keeps
+    7.5e-3 of the peak kinetic energy (docs/piles.md, "The kinetic flux between loose cells")."""
+    H, g, dy = 0.3, 9.81, 0.01
+    rho0 = 0.01 * MAT.grain_density
+    ke_end = {}
+    for flux, ds in dust_fall.items():
+        t, y = ds.time.values, ds.y.values
+        rho, v = ds.density.values, ds.velocity_y.values
+        m = rho.sum(axis=(1, 2))
+        ke = 0.5 * (rho * v ** 2).sum(axis=(1, 2)) * dy * dy  # J per metre of the 4-cell-wide strip
+        width = 4 * dy
+        ke_end[flux] = ke[-1] / ke.max()
+        if flux != "kinetic":
+            continue
+        assert np.abs(m / m[0] - 1.0).max() < 1e-6  # the issue's bound on the vacuum's mass
+        s = np.minimum(0.5 * g * t ** 2, H)
+        zc = (rho * y[None, None, :]).sum(axis=(1, 2)) / m
+        np.testing.assert_allclose(zc, ((H - s) ** 2 / 2 + s * dy / 2) / H, atol=0.4 * dy)
+        fall = t <= 0.21
+        exact = 0.5 * rho0 * (H - s) * (g * t) ** 2 * width
+        np.testing.assert_allclose(ke[fall], exact[fall], rtol=0.0, atol=0.03 * exact.max())
+        assert np.all(ke[t >= 0.29] < 1e-6 * ke.max())
+    assert ke_end["kinetic"] < 1e-6
+    assert ke_end["acoustic"] > 1e-3  # the hovering dust (measured 7.5e-3)
+
+
 @pytest.mark.parametrize("mu", [0.69, 0.1])
 def test_infinite_slope_on_a_coulomb_floor(mu):
     """A 10 degree slope (tan 10 = 0.176) on a ``friction`` floor: held statically by mu = 0.69, as on the

@@ -78,19 +78,29 @@ def _jitted(name):
     return _JIT[name]
 
 
+#: the granular model's fluxes, and the acoustic flux with ``numerics.loose_flux = "kinetic"``
+GRANULAR_FLUXES = sorted(FLUXES) + ["acoustic+kinetic"]
+
+
 @SETTINGS
-@given(st.sampled_from(sorted(FLUXES)), alphas, speeds, speeds, shears, alphas, speeds, speeds, shears)
+@given(st.sampled_from(GRANULAR_FLUXES), alphas, speeds, speeds, shears, alphas, speeds, speeds, shears)
 @example("acoustic", 0.5, 4.268511867728395e-247, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0)  # found on CI: Z_L u_L underflowed
 @example("hll", 0.5, 3.6066340401769005e-239, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0)  # found on CI: s_R F underflowed
 @example("acoustic", 0.5, 0.0, 0.0, 0.0, 0.25, 0.0, 1.0, 0.0)  # found on CI: u*_n = 0 took the right side's A
+@example("acoustic+kinetic", 0.3, 0.0, 1.0, 0.0, 0.2, 0.0, -2.0, 0.1)  # loose, u_n = 0 on both: A moves along
+@example("acoustic+kinetic", 0.3, 1.0, 0.5, 0.0, 0.2, -2.0, 0.0, 0.1)  # loose, colliding
 def test_granular_flux_consistency_and_mirror_symmetry(name, a1, u1, v1, g1, a2, u2, v2, g2):
     """Every flux of the granular model, on sheared 2D states in and out of contact: ``F(q, q)`` is the
     exact flux, and reflecting ``x -> -x`` (``Hyperelastic.mirror``) swaps the sides and flips the flux."""
+    import dataclasses
+
     from hertzflow.equations.hyperelastic import Hyperelastic
     from hertzflow.materials.granular import GranularMaterial
 
     eq = Hyperelastic(material=GranularMaterial.from_grains(2700.0, 0.05, 5e10, 0.25, 0.6, threshold_drop=0.04,
                                                             shear_scale=0.1), gravity=(0.0, 0.0), dim=2)
+    if name == "acoustic+kinetic":
+        eq, name = dataclasses.replace(eq, loose_flux="kinetic"), "acoustic"
     ql, qr = _granular_state(eq, a1, 0.1 * u1, 0.1 * v1, g1), _granular_state(eq, a2, 0.1 * u2, 0.1 * v2, g2)
     f = _jitted(name)
     scale = float(np.abs(eq.flux(ql, 0)).max() + np.abs(eq.flux(qr, 0)).max())

@@ -61,6 +61,7 @@ def build_equations(cfg: C.CaseConfig):
             relaxation=r.model, relaxation_time=float(r.time), yield_strain=float(ys or 0.0),
             loose_relaxation=bool(r.loose_grains), loose_time=float(r.loose_time),
             gpr=cfg.numerics.distortion == "gpr", surface_distortion=cfg.numerics.surface_distortion,
+            loose_flux=cfg.numerics.loose_flux,
             traction_dissipation=float(cfg.numerics.traction_dissipation),
             dilatancy=r.dilatancy_angle > 0, dilatancy_sine=float(np.sin(np.radians(r.dilatancy_angle))),
             critical_dilation=float(r.critical_dilation or 0.0),

@@ -91,6 +91,8 @@ class Hyperelastic:
     #: the distortion flux of the acoustic flux across a face between grains in contact and loose
     #: grains or vacuum: "donor" (upwind by ``u*``, as mass and momentum) or "contact" (``numerics.surface_distortion``)
     surface_distortion: str = static("donor")
+    #: the flux of a face between two cells out of contact: "acoustic" or "kinetic" (``numerics.loose_flux``)
+    loose_flux: str = static("acoustic")
     #: weight ``theta`` of the traction jump in the acoustic flux's face velocity (``numerics.traction_dissipation``)
     traction_dissipation: float = static(1.0)
     #: plastic dilatancy of the yield relaxation (``relaxation.dilatancy_angle > 0``): one more conserved
@@ -511,7 +513,43 @@ class Hyperelastic:
                 out.append(Au if j == axis else zero)
         if self.dilatancy:  # the elastic density goes with the mass (same donor): J_p is the grains'
             out.append(donor(ql[self.elastic_index], qr[self.elastic_index]) * un)
+        if self.loose_flux == "kinetic":  # numerics.loose_flux: two cells out of contact, a pressureless gas
+            gas = ~self.in_contact(ql) & ~self.in_contact(qr)
+            if lower is not None:  # a loaded boundary face keeps its interior donor
+                gas = gas & ~lower & ~upper
+            out = [jnp.where(gas, k, o) for k, o in zip(self._kinetic_flux(ql, qr, uL, uR, AL, AR, axis), out)]
         return _pack(ql, out)
+
+    def _kinetic_flux(self, ql, qr, uL, uR, AL, AR, axis):
+        """The kinetic flux of pressureless gas dynamics (Bouchut, Jin & Li, SIAM J. Numer. Anal. 41 (2003)
+        135-158): each side carries its own mass, momentum and distortion out at its own normal velocity,
+        ``F = q_L max(u_nL, 0) + q_R min(u_nR, 0)`` (the distortion's ``A u``: the side's, where it flows
+        out; the mean of the two where ``u_n = 0`` on both), with no traction.  Colliding loose cells merge
+        with the momentum of both (an inelastic, sticky collision: their relative kinetic energy is lost),
+        and separating ones leave vacuum between them.  The acoustic flux instead gives two loose cells the
+        impedance ``rho |du|``: its ram pressure ``rho u^2`` holds a dilute cell falling at ``sqrt(g dx)``
+        above another, with almost no mass crossing (docs/piles.md, "Where the kinetic energy left is"),
+        and separating ones pull on each other.  Positive under the CFL step of ``stable_dt`` (a cell sends
+        out at most ``rho dt sum_a |u_a| / dx_a``)."""
+        d = self.dim
+        outL, outR = uL[axis] > 0.0, uR[axis] < 0.0
+        pL, pR = jnp.where(outL, uL[axis], 0.0), jnp.where(outR, uR[axis], 0.0)
+        flux = [ql[0] * pL + qr[0] * pR]
+        flux += [ql[1 + i] * pL + qr[1 + i] * pR for i in range(d)]
+        zero = jnp.zeros_like(pL)
+        # the distortion's flux A u is not proportional to u_n: where neither side moves across the face
+        # (u_n = 0 on both), A is carried along it by the mean of the two sides (consistent, mirror symmetric)
+        along = (uL[axis] == 0.0) & (uR[axis] == 0.0)
+        for i in range(d):
+            AuL, AuR = (sum(A[i][k] * u[k] for k in range(d)) for A, u in ((AL, uL), (AR, uR)))
+            # selected, not weighted: 0 * A of a side that sends nothing is not 0 if that A is not finite
+            Au = jnp.where(outL, AuL, 0.0) + jnp.where(outR, AuR, 0.0)
+            Au = jnp.where(along, 0.5 * (AuL + AuR), Au)
+            flux += [Au if j == axis else zero for j in range(d)]
+        if self.dilatancy:
+            e = self.elastic_index
+            flux.append(ql[e] * pL + qr[e] * pR)
+        return flux
 
     def source(self, q):
         rho = q[0]

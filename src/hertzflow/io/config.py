@@ -180,6 +180,13 @@ class NumericsConfig(_Strict):
         "contact and loose grains or vacuum: 'donor' (upwind by the face velocity, as the mass) or 'contact' "
         "(the side in contact: the drifting distortion of loose grains does not enter the grains in contact)",
     )
+    loose_flux: Literal["acoustic", "kinetic"] = Field(
+        "acoustic",
+        description="granular model, flux = 'acoustic': the flux of a face between two cells out of contact (a "
+        "pressureless granular gas): 'acoustic' (the acoustic solver with the impedance rho |du|) or 'kinetic' "
+        "(the kinetic flux of pressureless gas dynamics, each side's mass, momentum and distortion carried out "
+        "at its own normal velocity: colliding loose grains merge and separating ones leave vacuum, docs/piles.md)",
+    )
     distortion: Literal["conservative", "gpr", "constrained"] = Field(
         "conservative",
         description="granular model: evolve the distortion A in conservative form; 'gpr': add the "
@@ -677,6 +684,10 @@ class CaseConfig(_Strict):
         if self.numerics.surface_distortion != "donor" and not (
                 isinstance(self.material, GranularMaterialConfig) and self.numerics.flux == "acoustic"):
             raise ValueError(f"numerics.surface_distortion = '{self.numerics.surface_distortion}': needs "
+                             "material.model = 'granular' and numerics.flux = 'acoustic'")
+        if self.numerics.loose_flux != "acoustic" and not (
+                isinstance(self.material, GranularMaterialConfig) and self.numerics.flux == "acoustic"):
+            raise ValueError(f"numerics.loose_flux = '{self.numerics.loose_flux}': needs "
                              "material.model = 'granular' and numerics.flux = 'acoustic'")
         if self.numerics.vacuum_fraction > 0 and gas:
             raise ValueError("numerics.vacuum_fraction: only for granular materials (hertz or granular)")
