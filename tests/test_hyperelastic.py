@@ -92,6 +92,14 @@ def test_case_file_rejects_unknown_shear_law_and_full_energy():
     with pytest.raises(CaseError, match="numerics.surface_distortion = 'contact': needs material.model = 'granular' "
                                         "and numerics.flux = 'acoustic'"):
         load_case(g)
+    g = _granular_case()
+    g.setdefault("numerics", {})["loose_flux"] = "kinetic"
+    with pytest.raises(CaseError, match="numerics.loose_flux = 'kinetic': needs material.model = 'granular' "
+                                        "and numerics.flux = 'acoustic'"):
+        load_case(g)
+    g["numerics"]["loose_flux"] = "upwind"
+    with pytest.raises(CaseError, match="loose_flux"):
+        load_case(g)
 
 
 # -- stress -------------------------------------------------------------------------
