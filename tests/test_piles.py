@@ -715,6 +715,39 @@ def test_kinetic_energy_left_in_the_shipped_slump_is_that_of_cells_falling_at_sq
     assert fall == pytest.approx(np.sqrt(9.81 * dy), rel=0.05), fall
 
 
+@pytest.fixture(scope="module")
+def repose_ballast_kinetic(tmp_path_factory):
+    """examples/repose_ballast_2d.toml with the kinetic flux between loose cells (6 s; about three minutes here)."""
+    from conftest import EXAMPLES
+    from hertzflow.simulation import run
+
+    return run(EXAMPLES / "repose_ballast_2d.toml", ['numerics.loose_flux="kinetic"'],
+               output=tmp_path_factory.mktemp("repose_kinetic"))
+
+
+@pytest.mark.slow
+def test_kinetic_loose_flux_lands_the_hovering_dust_of_the_shipped_slump(repose_ballast, repose_ballast_kinetic):
+    """The shipped set's slump with ``numerics.loose_flux = "kinetic"`` against the acoustic flux, at 6 s
+    (docs/piles.md, "The kinetic flux between loose cells"): the kinetic energy left is under a fifth of the
+    acoustic flux's (measured 0.075), the vacuum treatment adds no mass (under 1e-9 of the total; 4e-7 with the
+    acoustic flux), and the deposit's part is within a factor 3 of the acoustic flux's.  Most of what is left
+    is still outside the deposit (measured 85 %), no longer hovering but a stream that the creeping loose
+    surface cells send over the edges of the staircase flank; fed at rest and draining at its own speed, it
+    falls at ``sqrt(g dy)`` (measured 0.346 m/s against 0.350 at 6 s, 0.398 at 8 s)."""
+    kin, ac = repose_ballast_kinetic, repose_ballast
+    assert kin.attrs["kinetic_energy_last_relative"] < 0.2 * ac.attrs["kinetic_energy_last_relative"]
+    assert kin.attrs["vacuum_mass_added_relative"] < 1e-9 < ac.attrs["vacuum_mass_added_relative"]
+    ratio = kin.attrs["kinetic_energy_last_deposit"] / ac.attrs["kinetic_energy_last_deposit"]
+    assert 1 / 3 < ratio < 3, ratio
+    last = kin.isel(time=-1)
+    ke = (0.5 * last.density * (last.velocity_x ** 2 + last.velocity_y ** 2)).values
+    outside = ke * (last.volume_fraction.values < 0.5 * kin.attrs["critical_volume_fraction"])
+    assert outside.sum() > 0.5 * ke.sum()
+    fall = float((outside * -last.velocity_y.values).sum() / outside.sum())
+    dy = float(kin.y.values[1] - kin.y.values[0])
+    assert fall == pytest.approx(np.sqrt(9.81 * dy), rel=0.15), fall
+
+
 def _shipped_set_on_the_column():
     """column_collapse_ballast_2d's tall column (a = 2) with the material, relaxation and faces of the shipped
     ballast set (repose_ballast_2d); docs/make_figures.shipped_set_on_the_column builds the same case."""
