@@ -632,7 +632,8 @@ def dust_fall(path, runs=None):
     between loose cells"; tests/test_piles.py checks the same numbers).  ``runs``: datasets by flux."""
     import matplotlib.pyplot as plt
 
-    H, g = 0.3, 9.81
+    from hertzflow.exact.dust_fall import sticky_fall
+
     case = ROOT / "examples" / "dust_fall_2d.toml"
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
     for flux in ("kinetic", "acoustic"):
@@ -644,10 +645,8 @@ def dust_fall(path, runs=None):
         ax[0].plot(t, 100 * (rho * y[None, None, :]).sum(axis=(1, 2)) / m, "o", ms=3, label=f"loose_flux = {flux}")
         ax[1].semilogy(t[1:], (0.5 * (rho * v ** 2).sum(axis=(1, 2)) * dx * dy)[1:], "o", ms=3, label=flux)
     tt = np.linspace(0.0, float(t[-1]), 400)
-    s = np.minimum(0.5 * g * tt ** 2, H)
-    rho0, width = 0.01 * 2700.0, float(ds.x.size) * dx
-    ax[0].plot(tt, 100 * ((H - s) ** 2 / 2 + s * dy / 2) / H, "k-", lw=1, label="sticky pressureless gas (exact)")
-    ke = 0.5 * rho0 * (H - s) * width * (g * tt) ** 2
+    centre, ke = sticky_fall(tt, 0.3, 0.01 * 2700.0, ds.x.size * dx, dy)
+    ax[0].plot(tt, 100 * centre, "k-", lw=1, label="sticky pressureless gas (exact)")
     ax[1].semilogy(tt[ke > 0], ke[ke > 0], "k-", lw=1, label="exact")
     ax[0].set_ylabel("centre of mass [cm]")
     ax[1].set_ylabel("kinetic energy [J/m]")

@@ -543,24 +543,23 @@ def test_dust_falls_onto_the_floor_as_a_sticky_pressureless_gas(dust_fall):
     added by the vacuum 5e-7 of the total).  The acoustic flux holds the last dust above the floor by the
     ram pressure of its collisions, falling at 0.33 m/s (``sqrt(g dy)`` = 0.31), and at 0.4 s keeps
     7.5e-3 of the peak kinetic energy (docs/piles.md, "The kinetic flux between loose cells")."""
-    H, g, dy = 0.3, 9.81, 0.01
-    rho0 = 0.01 * MAT.grain_density
+    from hertzflow.exact.dust_fall import sticky_fall
+
     ke_end = {}
     for flux, ds in dust_fall.items():
         t, y = ds.time.values, ds.y.values
+        dx, dy = float(ds.x[1] - ds.x[0]), float(y[1] - y[0])
         rho, v = ds.density.values, ds.velocity_y.values
         m = rho.sum(axis=(1, 2))
-        ke = 0.5 * (rho * v ** 2).sum(axis=(1, 2)) * dy * dy  # J per metre of the 4-cell-wide strip
-        width = 4 * dy
+        ke = 0.5 * (rho * v ** 2).sum(axis=(1, 2)) * dx * dy  # J per metre of the strip
         ke_end[flux] = ke[-1] / ke.max()
         if flux != "kinetic":
             continue
         assert np.abs(m / m[0] - 1.0).max() < 1e-6  # the issue's bound on the vacuum's mass
-        s = np.minimum(0.5 * g * t ** 2, H)
         zc = (rho * y[None, None, :]).sum(axis=(1, 2)) / m
-        np.testing.assert_allclose(zc, ((H - s) ** 2 / 2 + s * dy / 2) / H, atol=0.4 * dy)
+        centre, exact = sticky_fall(t, 0.3, 0.01 * MAT.grain_density, ds.x.size * dx, dy)
+        np.testing.assert_allclose(zc, centre, atol=0.4 * dy)
         fall = t <= 0.21
-        exact = 0.5 * rho0 * (H - s) * (g * t) ** 2 * width
         np.testing.assert_allclose(ke[fall], exact[fall], rtol=0.0, atol=0.03 * exact.max())
         assert np.all(ke[t >= 0.29] < 1e-6 * ke.max())
     assert ke_end["kinetic"] < 1e-6

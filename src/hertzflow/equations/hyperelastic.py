@@ -498,8 +498,9 @@ class Hyperelastic:
         # tests/test_properties.py: two loose states with u*_n = 0 took the right side's A)
         still = un == 0.0
         first = jnp.where(still, 0.5, jnp.where(left, 1.0, 0.0))
-        if self.surface_distortion == "contact":  # the free surface's distortion is that of its grains
+        if self.surface_distortion == "contact" or self.loose_flux == "kinetic":
             cl, cr = self.in_contact(ql), self.in_contact(qr)
+        if self.surface_distortion == "contact":  # the free surface's distortion is that of its grains
             first = jnp.where(cl & ~cr, 1.0, jnp.where(cr & ~cl, 0.0, first))
         if lower is not None:
             first = jnp.where(upper, 1.0, jnp.where(lower, 0.0, first))
@@ -514,7 +515,7 @@ class Hyperelastic:
         if self.dilatancy:  # the elastic density goes with the mass (same donor): J_p is the grains'
             out.append(donor(ql[self.elastic_index], qr[self.elastic_index]) * un)
         if self.loose_flux == "kinetic":  # numerics.loose_flux: two cells out of contact, a pressureless gas
-            gas = ~self.in_contact(ql) & ~self.in_contact(qr)
+            gas = ~cl & ~cr
             if lower is not None:  # a loaded boundary face keeps its interior donor
                 gas = gas & ~lower & ~upper
             out = [jnp.where(gas, k, o) for k, o in zip(self._kinetic_flux(ql, qr, uL, uR, AL, AR, axis), out)]

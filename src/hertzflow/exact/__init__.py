@@ -9,6 +9,9 @@ Modules
 ``riemann_ideal_gas``
     Exact Riemann solver of the ideal-gas Euler equations (Toro 2009, ch. 4),
     vacuum states and vacuum generation included.
+``dust_fall``
+    A uniform layer of loose grains falling onto a floor as a sticky
+    pressureless gas (centre of mass and kinetic energy).
 ``simple_wave``
     Exact smooth right-going simple wave of the barotropic Hertz system on a
     periodic domain (before breaking), with point values, Gauss-Legendre cell
@@ -19,7 +22,7 @@ The submodules are imported lazily (``hertzflow.exact.riemann_hertz`` etc.).
 
 import importlib
 
-__all__ = ["riemann_hertz", "riemann_ideal_gas", "simple_wave"]
+__all__ = ["dust_fall", "riemann_hertz", "riemann_ideal_gas", "simple_wave"]
 
 
 def __getattr__(name):
