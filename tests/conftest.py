@@ -59,7 +59,7 @@ def case_dict(name):
 
 
 #: the modules with the longest runs, longest first (their measured CI time, 2026-12-24: 233 s for
-#: test_elastodynamics, 165 s over the four tests of test_parallel, then 99, 95, 92, ...).  pytest-xdist
+#: test_elastodynamics, 165 s over the four tests of test_parallel (before its 3D granular split became a slow test, 2026-12-25: about 26 s of the 126 s are left), then 99, 95, 92, ...).  pytest-xdist
 #: hands out work units in this order (``--no-loadscope-reorder`` in pyproject.toml: its default reorder
 #: puts the modules with the most tests first, and so every one-test unit of SPREAD last, where a 110 s
 #: one ran alone at the end), two units queued per worker, so a long unit started last would run alone

@@ -94,22 +94,28 @@ GRANULAR_TOLERANCE = {"shear_strain": 1e-5}
 GRANULAR_ABSOLUTE = {"distortion_volume_error": 1e-13}
 
 
-def test_granular_tracks_on_four_devices_equal_one(tmp_path):
+@pytest.mark.parametrize("name", ["ballast_track_2d", pytest.param("ballast_track_3d", marks=pytest.mark.slow)])
+def test_granular_tracks_on_four_devices_equal_one(tmp_path, name):
     """The granular model split over 4 CPU devices, in 2D and 3D, equals one device to round-off as the
     fields' conditioning amplifies it: within 1e-8 of each field's scale (measured at most 4.3e-11 over
     these 8 and 16 steps; ``GRANULAR_TOLERANCE`` above).  Over longer runs the two drift apart as far as
     the case amplifies round-off: after 536 steps of the 2D track and 150 of the 3D one the largest
     difference, in the shear strain, is 1.9e-5 and 4.3e-5 of its scale, where a 1e-13 relative
-    change of gravity on one device moves it by 3.0e-5 and 4.0e-5 (docs/parallel.md)."""
+    change of gravity on one device moves it by 3.0e-5 and 4.0e-5 (docs/parallel.md).
+
+    The 3D track is a slow test (it made this the longest test of CI, 110-126 s of its 2 cores with both
+    tracks, 2026-12-25): the compaction equations' 3D split stays in CI
+    (``test_four_cpu_devices_equal_one_to_round_off``), and so does the granular model's 2D one."""
     import numpy as np
     import xarray as xr
     from hertzflow.simulation import run
 
     env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=4")
-    split = subprocess.Popen([sys.executable, "-c", GRANULAR, str(EXAMPLES), json.dumps(TRACKS), str(tmp_path)],
+    tracks = {name: TRACKS[name]}
+    split = subprocess.Popen([sys.executable, "-c", GRANULAR, str(EXAMPLES), json.dumps(tracks), str(tmp_path)],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
-        ones = {name: run(EXAMPLES / f"{name}.toml", dict(ov, **{"parallel.devices": 1})) for name, ov in TRACKS.items()}
+        ones = {name: run(EXAMPLES / f"{name}.toml", dict(ov, **{"parallel.devices": 1})) for name, ov in tracks.items()}
         stdout, stderr = split.communicate(timeout=600)
     finally:
         split.kill()
