@@ -65,6 +65,9 @@ def build_equations(cfg: C.CaseConfig):
             traction_dissipation=float(cfg.numerics.traction_dissipation),
             dilatancy=r.dilatancy_angle > 0, dilatancy_sine=float(np.sin(np.radians(r.dilatancy_angle))),
             critical_dilation=float(r.critical_dilation or 0.0),
+            hysteresis=r.static_yield_strain is not None, static_yield_strain=float(r.static_yield_strain or 0.0),
+            stop_inertial_number=float(r.stop_inertial_number), grain_diameter=float(cfg.material.grain_diameter),
+            weakening_strain=float(r.weakening_strain), healing_time=float(r.healing_time),
         )
     return CompactionEuler(
         material=build_material(cfg),

@@ -33,7 +33,10 @@ the loose packing at the contact threshold, ``rho_0 = rho_s alpha_c0``, so that
 ``det A = rho/rho_0`` is consistent with the mass equation.  With plastic dilatancy
 (``relaxation.dilatancy_angle``) the layout ends with the elastic density ``rho_e = rho J_p``
 (conserved and primitive alike), carried like the mass: the energy's compaction is that of
-``rho_e``, and the yield relaxation raises it as it dilates the packing (``relax``).
+``rho_e``, and the yield relaxation raises it as it dilates the packing (``relax``).  With a static
+yield (``relaxation.static_yield_strain``) the last entry is the density of grains at rest ``rho m``,
+carried like the mass too: ``m = 1`` holds up to the static yield strain, ``m = 0`` flows at the
+dynamic one (``relax``).
 
 Wave speeds (direction ``n``, in the frame moving with ``u_n``): plane waves give
 ``c^2 u' = M(n) u'`` with the d x d matrix
@@ -102,6 +105,18 @@ class Hyperelastic:
     dilatancy_sine: float = 0.0
     #: ``zeta_max``: the largest plastic dilation ``ln J_p`` (the critical state: no more dilation beyond it)
     critical_dilation: float = 0.0
+    #: static and dynamic yield of the yield relaxation (``relaxation.static_yield_strain``): one more conserved
+    #: variable, the density of grains at rest ``rho m`` (last in the layout; ``m = 1``: yield at the static
+    #: strain, ``m = 0``: flowing, yield at ``yield_strain``)
+    hysteresis: bool = static(False)
+    static_yield_strain: float = 0.0
+    #: ``I_stop``: a cell whose plastic shear rate is below ``I_stop sqrt(p / rho_s) / d`` is at rest (``relax``)
+    stop_inertial_number: float = 0.0
+    grain_diameter: float = 0.0
+    #: plastic shear over which flowing grains lose their static yield (0: at once) and the time in which
+    #: grains at rest regain it (0: at once)
+    weakening_strain: float = 0.0
+    healing_time: float = 0.0
 
     energy = "barotropic"
     full = False
@@ -109,12 +124,22 @@ class Hyperelastic:
     # -- layout -----------------------------------------------------------
     @property
     def nvar(self) -> int:
-        return 1 + self.dim + self.dim * self.dim + (1 if self.dilatancy else 0)
+        return 1 + self.dim + self.dim * self.dim + (1 if self.dilatancy else 0) + (1 if self.hysteresis else 0)
 
     @property
     def elastic_index(self) -> int:
         """Index of the elastic density ``rho_e`` (``dilatancy`` only): the last."""
         return 1 + self.dim + self.dim * self.dim
+
+    @property
+    def rest_index(self) -> int:
+        """Index of ``rest_density``, the density of grains at rest ``rho m`` (``hysteresis`` only): the last."""
+        return self.nvar - 1
+
+    @property
+    def carried(self) -> tuple:
+        """Indices of the densities carried with the mass (same donor, same velocity): ``rho_e``, ``rho m``."""
+        return ((self.elastic_index,) if self.dilatancy else ()) + ((self.rest_index,) if self.hysteresis else ())
 
     def elastic_density(self, q):
         """``rho_e = rho J_p`` of conserved or primitive states (the same entry in both): the density that
@@ -141,7 +166,7 @@ class Hyperelastic:
 
     @property
     def _e_names(self):
-        return ("elastic_density",) if self.dilatancy else ()
+        return (("elastic_density",) if self.dilatancy else ()) + (("rest_density",) if self.hysteresis else ())
 
     def distortion(self, q):
         d = self.dim
@@ -168,7 +193,7 @@ class Hyperelastic:
         s = (rho / self.reference_density) ** (1.0 / d)
         zero = jnp.zeros_like(s) if not isinstance(rho, float) else 0.0
         A = [s if i == j else zero for i in range(d) for j in range(d)]
-        items = [w[a] for a in range(1 + d)] + A + ([rho] if self.dilatancy else [])
+        items = [w[a] for a in range(1 + d)] + A + [rho] * len(self.carried)
         if isinstance(w, np.ndarray):
             return np.stack([np.broadcast_to(np.asarray(x, dtype=float), np.shape(rho)) for x in items])
         return _pack(w, items)
@@ -189,7 +214,7 @@ class Hyperelastic:
         one = jnp.ones_like(rho)
         d = self.dim
         A = [one if i == j else z for i in range(d) for j in range(d)]
-        return jnp.stack([rho] + [z] * d + A + ([rho] if self.dilatancy else []))
+        return jnp.stack([rho] + [z] * d + A + [rho] * len(self.carried))
 
     def to_primitive(self, q):
         rho = q[0]
@@ -375,8 +400,7 @@ class Hyperelastic:
             Au = sum(A[i][k] * u[k] for k in range(d))
             for j in range(d):
                 out.append(Au if j == axis else zero)
-        if self.dilatancy:
-            out.append(q[self.elastic_index] * u[axis])
+        out += [q[c] * u[axis] for c in self.carried]
         return _pack(q, out)
 
     def acoustic_flux(self, ql, qr, axis: int, balance=None, bound=None, surface=None):
@@ -512,8 +536,8 @@ class Hyperelastic:
                      for k in range(d))
             for j in range(d):
                 out.append(Au if j == axis else zero)
-        if self.dilatancy:  # the elastic density goes with the mass (same donor): J_p is the grains'
-            out.append(donor(ql[self.elastic_index], qr[self.elastic_index]) * un)
+        # the elastic density and the grains at rest go with the mass (same donor): J_p and m are the grains'
+        out += [donor(ql[c], qr[c]) * un for c in self.carried]
         if self.loose_flux == "kinetic":  # numerics.loose_flux: two cells out of contact, a pressureless gas
             gas = ~cl & ~cr
             if lower is not None:  # a loaded boundary face keeps its interior donor
@@ -547,9 +571,7 @@ class Hyperelastic:
             Au = jnp.where(outL, AuL, 0.0) + jnp.where(outR, AuR, 0.0)
             Au = jnp.where(along, 0.5 * (AuL + AuR), Au)
             flux += [Au if j == axis else zero for j in range(d)]
-        if self.dilatancy:
-            e = self.elastic_index
-            flux.append(ql[e] * pL + qr[e] * pR)
+        flux += [ql[c] * pL + qr[c] * pR for c in self.carried]
         return flux
 
     def source(self, q):
@@ -737,8 +759,11 @@ class Hyperelastic:
             theta = theta + jnp.where(self.relaxation_time > 0, -jnp.expm1(-dt / jnp.maximum(self.relaxation_time, 1e-300)), 1.0)
         elif self.relaxation == "yield":
             gam = jnp.sqrt(jnp.maximum(g2, 0.0))
-            over = gam > self.yield_strain
-            back = jnp.where(over, 1.0 - self.yield_strain / jnp.where(over, gam, 1.0), 0.0)
+            ys = self.yield_strain
+            if self.hysteresis:
+                ys, rest = self._yield_and_rest(q, gam, dt)
+            over = gam > ys
+            back = jnp.where(over, 1.0 - ys / jnp.where(over, gam, 1.0), 0.0)
             fac = jnp.where(self.relaxation_time > 0, -jnp.expm1(-dt / jnp.maximum(self.relaxation_time, 1e-300)), 1.0)
             theta = back * fac
         if self.loose_relaxation:
@@ -767,7 +792,50 @@ class Hyperelastic:
                 out = out.at[self.a_index(i, j)].set(new)
         if self.dilatancy:
             out = out.at[self.elastic_index].set(rho_e)
+        if self.hysteresis:
+            out = out.at[self.rest_index].set(q[0] * rest)
         return out
+
+    def rest_fraction(self, q):
+        """``m = rho m / rho`` in [0, 1] (``hysteresis`` only; 1 where there are no grains)."""
+        rho = q[0]
+        ok = rho > 0.0
+        return jnp.where(ok, jnp.clip(q[self.rest_index] / jnp.where(ok, rho, 1.0), 0.0, 1.0), 1.0)
+
+    def _yield_and_rest(self, q, gam, dt):
+        """Static and dynamic yield (``relax``, ``hysteresis``): this step's yield strain, and the fraction
+        ``m`` of grains at rest after it.
+
+        A cell's yield strain is ``gamma_d + m (gamma_st - gamma_d)``: static where its grains are at rest
+        (``m = 1``), dynamic where they flow (``m = 0``).  The shear strain this step took beyond it, over
+        ``dt``, is its plastic shear rate (the return to the yield strain lands on it, or a little below: to
+        first order in the strain).  Grains at rest (``m = 1``) fail where they pass the static yield
+        strain; grains that flow go on flowing while that rate exceeds the quasi-static limit of granular
+        flow, ``I_stop sqrt(p / rho_s) / d`` (inertial number ``I = gamma' d / sqrt(p / rho_s)``, GDR MiDi,
+        Eur. Phys. J. E 14 (2004) 341-365).  Where they flow they lose the static yield, at once or over
+        the plastic shear ``weakening_strain`` (``m -= d gamma_p / gamma_w``: slip weakening); elsewhere
+        they are at rest and regain it, at once or in ``healing_time`` (``1 - m`` decays exponentially).
+        So a packing at rest takes shear up to the static yield strain and fails beyond it, flows at the
+        dynamic yield, and when the flow slows below ``I_stop`` it stops and holds again up to the static
+        strain: the hysteresis between the angles at which grains start and stop flowing (Pouliquen,
+        Phys. Fluids 11 (1999) 542: ``h_start`` above ``h_stop``).  Under a slow steady load this is a
+        stick-slip between the two yields."""
+        m = self.rest_fraction(q)
+        ys = self.yield_strain + m * (self.static_yield_strain - self.yield_strain)
+        p = jnp.maximum(self.pressure(q), 0.0)
+        limit = self.stop_inertial_number * jnp.sqrt(p / self.material.grain_density) / self.grain_diameter
+        excess = jnp.maximum(gam - ys, 0.0)
+        # grains at rest fail as soon as they pass the static yield; flowing ones stop below the limit rate
+        flowing = excess > jnp.where(m >= 1.0 - 1e-9, 0.0, limit * dt)
+        if self.weakening_strain > 0:
+            weak = jnp.maximum(m - excess / self.weakening_strain, 0.0)
+        else:
+            weak = jnp.zeros_like(m)
+        if self.healing_time > 0:
+            heal = 1.0 - (1.0 - m) * jnp.exp(-dt / self.healing_time)
+        else:
+            heal = jnp.ones_like(m)
+        return ys, jnp.where(flowing, weak, heal)
 
     def plastic_dilation(self, q):
         """``zeta = ln J_p = ln(rho_e / rho)`` (``dilatancy`` only; 0 where either density is not positive)."""
@@ -804,6 +872,8 @@ class Hyperelastic:
             names += ["non_hyperbolic"]
         if self.dilatancy:
             names += ["plastic_dilation"]
+        if self.hysteresis:
+            names += ["rest_fraction"]
         return tuple(names)
 
     def output_fields(self, q):
@@ -836,6 +906,8 @@ class Hyperelastic:
             out["non_hyperbolic"] = self.non_hyperbolic(q, C=C).astype(rho.dtype)
         if self.dilatancy:
             out["plastic_dilation"] = self.plastic_dilation(q)
+        if self.hysteresis:
+            out["rest_fraction"] = self.rest_fraction(q)
         return out
 
 

@@ -261,6 +261,23 @@ class RelaxationConfig(_Strict):
         None, description="largest plastic dilation zeta_max = ln J_p, approached exponentially: the critical state, "
         "beyond which the plastic flow is isochoric (needed with relaxation.dilatancy_angle > 0)"
     )
+    static_yield_strain: Annotated[float, Field(gt=0)] | None = Field(
+        None, description="shear strain up to which grains at rest hold before the 'yield' relaxation lets them flow "
+        "(above relaxation.yield_strain, which becomes the yield of flowing grains); grains whose plastic shear rate "
+        "falls below relaxation.stop_inertial_number come to rest and hold again up to it (None: no hysteresis)"
+    )
+    stop_inertial_number: Annotated[float, Field(gt=0, le=1)] = Field(
+        1e-3, description="inertial number I = gamma' d / sqrt(p / rho_s) below which a plastic flow stops "
+        "(relaxation.static_yield_strain; the quasi-static limit of granular flow, about 1e-3)"
+    )
+    weakening_strain: Annotated[float, Field(ge=0, le=1)] = Field(
+        0.0, description="plastic shear strain over which flowing grains lose their static yield "
+        "(relaxation.static_yield_strain; slip weakening, 0: at once)"
+    )
+    healing_time: Annotated[float, Field(ge=0)] = Field(
+        0.0, description="time [s] in which grains at rest regain their static yield (relaxation.static_yield_strain; "
+        "0: at once)"
+    )
     loose_support: bool = Field(
         False, description="loose grains (out of contact) resting on grains or on a no-slip floor below them are "
         "held: their approach velocity is stopped and its momentum handed to the cell below (unilateral contact, "
@@ -711,6 +728,18 @@ class CaseConfig(_Strict):
         if r.dilatancy_angle > 0 and r.critical_dilation is None:
             raise ValueError(f"relaxation.dilatancy_angle = {r.dilatancy_angle}: needs relaxation.critical_dilation "
                              "(the largest plastic dilation ln J_p, in (0, 1])")
+        if r.static_yield_strain is not None and r.model != "yield":
+            raise ValueError(f"relaxation.static_yield_strain = {r.static_yield_strain}: the static yield of the "
+                             "yield relaxation, needs relaxation.model = 'yield'")
+        if r.static_yield_strain is not None and r.yield_strain is None:
+            raise ValueError(f"relaxation.static_yield_strain = {r.static_yield_strain}: needs relaxation.yield_strain "
+                             "(the yield of flowing grains, below it)")
+        if r.static_yield_strain is not None and r.static_yield_strain <= r.yield_strain:
+            raise ValueError(f"relaxation.static_yield_strain = {r.static_yield_strain}: must be above "
+                             f"relaxation.yield_strain = {r.yield_strain} (grains at rest hold more than flowing ones)")
+        for key in ("stop_inertial_number", "weakening_strain", "healing_time"):
+            if key in r.model_fields_set and r.static_yield_strain is None:
+                raise ValueError(f"relaxation.{key}: only used with relaxation.static_yield_strain")
         if r.critical_dilation is not None and r.dilatancy_angle == 0:
             raise ValueError("relaxation.critical_dilation: only used with relaxation.dilatancy_angle > 0")
         if r.yield_strain is not None and r.model != "yield":

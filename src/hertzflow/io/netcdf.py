@@ -41,6 +41,10 @@ FIELDS = {
     "stress_yz": ("Pa", "Cauchy stress, yz component", None),
     "stress_zz": ("Pa", "Cauchy stress, zz component", None),
     "plastic_dilation": ("1", "plastic dilation zeta = ln J_p = ln(rho_e/rho) of the yield relaxation's dilatancy", None),
+    "rest_fraction": ("1", "fraction m of grains at rest (relaxation.static_yield_strain): 1 holds up to the static "
+                      "yield strain, 0 flows at relaxation.yield_strain", None),
+    "rest_density": ("kg m-3", "density of grains at rest rho m (relaxation.static_yield_strain), carried like the mass",
+                     None),
     "elastic_density": ("kg m-3", "elastic density rho_e = rho J_p: the density the compaction energy sees", None),
     "non_hyperbolic": ("1", "1 where the acoustic tensor has a negative or complex eigenvalue (sampled directions)", None),
     "density_exact": ("kg m-3", "exact bulk density", None),

@@ -369,8 +369,9 @@ class ImposedPressure:
             if self.vacuum:  # unloaded: vacuum above, like a free surface inside the grid (at rest, balanced)
                 rho_b = jnp.where(pb > 0.0, rho_b, self.vacuum * eq.material.grain_density)
         g = g.at[0].set(rho_b).at[1 + axis].set(un_b)
-        if getattr(eq, "dilatancy", False):  # the ghost's grains: no plastic dilation (its stress was found so)
-            g = g.at[eq.elastic_index].set(rho_b)
+        # the ghost's grains: no plastic dilation (its stress was found so), and at rest
+        for c in getattr(eq, "carried", ()):
+            g = g.at[c].set(rho_b)
         return g
 
 
