@@ -150,6 +150,8 @@ def test_deposit_summary_says_whether_and_when_the_run_settled():
                deposit_height=0.294, kinetic_energy_peak=7.27)
     left = dict(kinetic_energy_last_relative=1.4e-3, kinetic_energy_last_deposit_relative=4.6e-5)
     angle, moving = repose.summary(dict(fit, settled=0, **left))
+    _, contact = repose.summary(dict(fit, settled=0, kinetic_energy_last_contact_relative=2.1e-6, **left))
+    assert contact.endswith("4.6e-05 in the deposit, 2.1e-06 in its grains in contact")
     assert angle == ("angle of repose: 37.8 deg (flank fit from r = 0.181 to 0.369 m, rms residual 6.4 mm), "
                      "deposit height 0.294 m")
     assert moving == "not settled (time.stop_kinetic_energy): the kinetic energy left is 1.4e-03 of its peak, 4.6e-05 in the deposit"
@@ -165,23 +167,27 @@ def test_deposit_summary_says_whether_and_when_the_run_settled():
 
 
 def test_kinetic_energy_left_is_split_between_the_deposit_and_the_cells_above():
-    """Two moving cells, one of the deposit (alpha 0.58 >= 0.3) and one partly filled (alpha 0.005):
-    each carries its own 1/2 rho u^2, divided by the run's peak."""
+    """Three moving cells, two of the deposit (alpha 0.61 with grains in contact, 0.58 without: p = 0) and
+    one partly filled (alpha 0.005): each carries its own 1/2 rho u^2, divided by the run's peak."""
     import xarray as xr
 
-    alpha = np.array([[[0.58, 0.005], [0.0, 0.0]]])
+    alpha = np.array([[[0.58, 0.005], [0.61, 0.0]]])
     rho = 2700.0 * alpha
-    u = np.array([[[0.002, 0.0], [0.0, 0.0]]])
+    u = np.array([[[0.002, 0.0], [0.001, 0.0]]])
     v = np.array([[[0.0, -0.35], [0.0, 0.0]]])
+    p = np.array([[[0.0, 0.0], [120.0, 0.0]]])
     dims = ("time", "x", "y")
     ds = xr.Dataset({"density": (dims, rho), "velocity_x": (dims, u), "velocity_y": (dims, v),
-                     "volume_fraction": (dims, alpha)}, attrs={"kinetic_energy_peak": 2.0})
+                     "volume_fraction": (dims, alpha), "pressure": (dims, p)}, attrs={"kinetic_energy_peak": 2.0})
     out = repose.kinetic_energy_left(ds, 0.3, 0.01)
-    grains, dust = 0.5 * 1566.0 * 0.002 ** 2 * 0.01, 0.5 * 13.5 * 0.35 ** 2 * 0.01
+    loose, contact = 0.5 * 1566.0 * 0.002 ** 2 * 0.01, 0.5 * 1647.0 * 0.001 ** 2 * 0.01
+    grains, dust = loose + contact, 0.5 * 13.5 * 0.35 ** 2 * 0.01
     assert out["kinetic_energy_last_deposit"] == pytest.approx(grains, rel=1e-12)
+    assert out["kinetic_energy_last_contact"] == pytest.approx(contact, rel=1e-12)
     assert out["kinetic_energy_last"] == pytest.approx(grains + dust, rel=1e-12)
     assert out["kinetic_energy_last_relative"] == pytest.approx((grains + dust) / 2.0, rel=1e-12)
     assert out["kinetic_energy_last_deposit_relative"] == pytest.approx(grains / 2.0, rel=1e-12)
+    assert out["kinetic_energy_last_contact_relative"] == pytest.approx(contact / 2.0, rel=1e-12)
 
 
 @pytest.mark.xfail(strict=True, reason="measured: no variant of the model stands a 20 degree heap: with the acoustic "

@@ -114,7 +114,8 @@ def for_case(sim, ds) -> dict:
 def kinetic_energy_left(ds, level, cell_volume, time=-1) -> dict:
     """Where the kinetic energy of snapshot ``time`` is: ``kinetic_energy_last`` in all cells and
     ``kinetic_energy_last_deposit`` in the cells of the deposit (volume fraction at least ``level``,
-    the free surface's ``alpha_c0/2``), per unit length in 2D; divided by ``kinetic_energy_peak``
+    the free surface's ``alpha_c0/2``), and ``kinetic_energy_last_contact`` in those of them whose
+    grains are in contact (``pressure > 0``), per unit length in 2D; divided by ``kinetic_energy_peak``
     (when the run has the settling criterion) as ``..._relative``.  The settling criterion
     (``time.stop_kinetic_energy``) reads the total; the split says whether what is left moves
     grains of the deposit or partly filled cells above and beside it (docs/piles.md)."""
@@ -124,9 +125,12 @@ def kinetic_energy_left(ds, level, cell_volume, time=-1) -> dict:
     total = float(ke.sum()) * cell_volume
     grains = float(ke.where(snap["volume_fraction"] >= level, 0.0).sum()) * cell_volume
     out = dict(kinetic_energy_last=total, kinetic_energy_last_deposit=grains)
+    if "pressure" in snap:
+        contact = (snap["volume_fraction"] >= level) & (snap["pressure"] > 0.0)
+        out["kinetic_energy_last_contact"] = float(ke.where(contact, 0.0).sum()) * cell_volume
     peak = ds.attrs.get("kinetic_energy_peak")
     if peak:
-        out.update(kinetic_energy_last_relative=total / peak, kinetic_energy_last_deposit_relative=grains / peak)
+        out.update({f"{k}_relative": v / peak for k, v in list(out.items())})
     return out
 
 
@@ -150,7 +154,9 @@ def summary(attrs) -> list[str]:
         elif "kinetic_energy_last_relative" in attrs:  # (a peak of exactly 0: nothing to divide by)
             lines.append("not settled (time.stop_kinetic_energy): the kinetic energy left is "
                          f"{attrs['kinetic_energy_last_relative']:.1e} of its peak, "
-                         f"{attrs['kinetic_energy_last_deposit_relative']:.1e} in the deposit")
+                         f"{attrs['kinetic_energy_last_deposit_relative']:.1e} in the deposit"
+                         + (f", {attrs['kinetic_energy_last_contact_relative']:.1e} in its grains in contact"
+                            if "kinetic_energy_last_contact_relative" in attrs else ""))
         else:
             lines.append("not settled (time.stop_kinetic_energy): no kinetic energy so far")
     return lines

@@ -827,14 +827,9 @@ class Hyperelastic:
         excess = jnp.maximum(gam - ys, 0.0)
         # grains at rest fail as soon as they pass the static yield; flowing ones stop below the limit rate
         flowing = excess > jnp.where(m >= 1.0 - 1e-9, 0.0, limit * dt)
-        if self.weakening_strain > 0:
-            weak = jnp.maximum(m - excess / self.weakening_strain, 0.0)
-        else:
-            weak = jnp.zeros_like(m)
-        if self.healing_time > 0:
-            heal = 1.0 - (1.0 - m) * jnp.exp(-dt / self.healing_time)
-        else:
-            heal = jnp.ones_like(m)
+        gw, th = self.weakening_strain, self.healing_time
+        weak = jnp.where(gw > 0, jnp.maximum(m - excess / jnp.where(gw > 0, gw, 1.0), 0.0), 0.0)
+        heal = jnp.where(th > 0, 1.0 - (1.0 - m) * jnp.exp(-dt / jnp.where(th > 0, th, 1.0)), 1.0)
         return ys, jnp.where(flowing, weak, heal)
 
     def plastic_dilation(self, q):
