@@ -134,6 +134,9 @@ def test_case_keys_of_the_hysteresis_are_checked():
     assert eq.grain_diameter == 0.05 and "rest_fraction" in eq.output_names
     for bad, msg in [({"static_yield_strain": 0.03}, "must be above relaxation.yield_strain = 0.04"),
                      ({"stop_inertial_number": 2e-3}, "only used with relaxation.static_yield_strain"),
+                     ({"healing_time": 0.1}, "healing_time: only used with relaxation.static_yield_strain"),
+                     ({"weakening_strain": 0.01}, "weakening_strain: only used with relaxation.static_yield_strain"),
+                     ({"static_yield_strain": 0.05, "healing_time": -1.0}, "healing_time"),
                      ({"static_yield_strain": 0.05, "stop_inertial_number": 0.0}, "stop_inertial_number"),
                      ({"model": "maxwell", "static_yield_strain": 0.05}, "needs relaxation.model = 'yield'")]:
         c = case_dict("repose_ballast_2d")

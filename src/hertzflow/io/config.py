@@ -738,7 +738,7 @@ class CaseConfig(_Strict):
             raise ValueError(f"relaxation.static_yield_strain = {r.static_yield_strain}: must be above "
                              f"relaxation.yield_strain = {r.yield_strain} (grains at rest hold more than flowing ones)")
         for key in ("stop_inertial_number", "weakening_strain", "healing_time"):
-            if key in r.model_fields_set and r.static_yield_strain is None:
+            if getattr(r, key) != type(r).model_fields[key].default and r.static_yield_strain is None:
                 raise ValueError(f"relaxation.{key}: only used with relaxation.static_yield_strain")
         if r.critical_dilation is not None and r.dilatancy_angle == 0:
             raise ValueError("relaxation.critical_dilation: only used with relaxation.dilatancy_angle > 0")
