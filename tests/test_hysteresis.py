@@ -148,3 +148,24 @@ def test_case_keys_of_the_hysteresis_are_checked():
     c["relaxation"]["static_yield_strain"] = 0.05
     with pytest.raises(CaseError, match="needs relaxation.yield_strain"):
         load_case(c)
+
+
+def test_a_slump_with_a_static_yield_holds_its_edge_beyond_the_dynamic_yield(tmp_path):
+    """A coarse slump of the shipped ballast set (24 x 6, 0.4 s) with a static yield strain of 0.06: grains
+    at its edge, loaded slowly by gravity, are at rest (``m = 1``) with shear strains between the dynamic
+    yield (0.04, the most the set's own relaxation lets them take) and the static one, and no grains pass
+    the static yield; the mass is kept (walls and floor) and ``rho m`` stays within ``[0, rho]``."""
+    import hertzflow
+
+    ds = hertzflow.run("examples/repose_ballast_2d.toml", ["grid.cells=[24, 6]", "time.end=0.4", "time.outputs=8",
+                                                           "relaxation.static_yield_strain=0.06"], output=tmp_path)
+    m = ds.rest_fraction.transpose("time", "x", "y").values
+    assert m.min() >= 0.0 and m.max() <= 1.0
+    g = ds.shear_strain.transpose("time", "x", "y").values
+    grains = (ds.volume_fraction.transpose("time", "x", "y").values > 0.3) & (ds.pressure.transpose("time", "x", "y").values > 0)
+    held = grains & (m == 1.0) & (g > 1.1 * YD)
+    assert held[-1].sum() >= 2, held[-1].sum()  # measured: 2 cells at 0.047-0.049 at 0.4 s
+    assert g[held].max() > 1.4 * YD, g[held].max()  # measured: 0.0591 at 0.3 s, then the cell failed
+    assert g[grains].max() <= YS * (1 + 1e-3)
+    mass = ds.density.sum(("x", "y")).values
+    assert mass[-1] == pytest.approx(mass[0], rel=1e-6)
