@@ -62,6 +62,7 @@ def main():
     slump(FIG / "slump_ballast.png")
     slump_dilatancy(FIG / "slump_dilatancy.png")
     repose_ballast(FIG / "repose_ballast.png")
+    static_yield(FIG / "static_yield.png")
     collapse_shipped_set(FIG / "collapse_shipped_set.png")
     heaps_on_slump_faces(FIG / "heaps_on_slump_faces.png")
     heaps_first_order(FIG / "heaps_first_order.png")
@@ -844,6 +845,57 @@ def repose_ballast(path, runs=None):
     ax[0].set_ylim(25, 50)
     _flank_figure(fig, ax, path, "flank angle [deg]", "grains' rms speed [mm/s]",
                   "slump of a low block (a = 0.5), yield below the stress-ratio peak", 7)
+
+
+KINETIC = 'numerics.loose_flux="kinetic"'
+#: the shipped set's slump with a static yield (``relaxation.static_yield_strain``): label -> (overrides, end [s])
+STATIC_YIELD_SLUMPS = {
+    "acoustic flux (the example)": ([], 8.0),
+    "kinetic flux": ([KINETIC], 8.0),
+    "static 0.06, acoustic": (["relaxation.static_yield_strain=0.06"], 8.0),
+    "static 0.06, kinetic": (["relaxation.static_yield_strain=0.06", KINETIC], 8.0),
+    "static 0.05, kinetic": (["relaxation.static_yield_strain=0.05", KINETIC], 8.0),
+    "static 0.06, kinetic, healing 0.2 s, weakening 0.01": (
+        ["relaxation.static_yield_strain=0.06", KINETIC, "relaxation.healing_time=0.2",
+         "relaxation.weakening_strain=0.01"], 8.0),
+    "static 0.06, kinetic, 192 x 48": (["relaxation.static_yield_strain=0.06", KINETIC, "grid.cells=[192, 48]"], 4.0),
+}
+
+
+def static_yield(path, runs=None):
+    """The shipped set's slump with a static and a dynamic yield (``STATIC_YIELD_SLUMPS``): flank angle and the
+    kinetic energy left (all cells, and the grains in contact) against time, and the table of docs/piles.md,
+    "A static and a dynamic yield" (about an hour on 2 cores).  ``runs``: the datasets by label, if computed."""
+    import matplotlib.pyplot as plt
+
+    from hertzflow.analysis import repose
+
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4))
+    print("| variant | cells, to [s] | flank over the last second [deg] | kinetic energy left at the end: all, "
+          "deposit, grains in contact |")
+    print("|---|---|---|---|")
+    for i, (label, (over, end)) in enumerate(STATIC_YIELD_SLUMPS.items()):
+        over = over + [f"time.end={end}", f"time.outputs={int(10 * end)}"]
+        ds = runs[label] if runs is not None else run(ROOT / "examples" / "repose_ballast_2d.toml", over)
+        t = ds.time.values
+        level = 0.5 * float(ds.attrs["critical_volume_fraction"])
+        cell = float(ds.x[1] - ds.x[0]) * float(ds.y[1] - ds.y[0])
+        angle = _flank_angles(ds, level)
+        left = [repose.kinetic_energy_left(ds, level, cell, time=k) for k in range(len(t))]
+        tail = angle[t >= t[-1] - 1.0 - 1e-9]
+        last = left[-1]
+        print(f"| {label} | {ds.sizes['x']} x {ds.sizes['y']}, {end:g} | {np.nanmin(tail):.1f}-{np.nanmax(tail):.1f} | "
+              f"{last['kinetic_energy_last_relative']:.1e}, {last['kinetic_energy_last_deposit_relative']:.1e}, "
+              f"{last['kinetic_energy_last_contact_relative']:.1e} |")
+        style = "--" if "192" in label else "-"
+        colour = f"C{i}"
+        ax[0].plot(t, angle, style, color=colour, label=label)
+        ax[1].semilogy(t[1:], [x["kinetic_energy_last_relative"] for x in left[1:]], style, color=colour, lw=0.8)
+        ax[1].semilogy(t[1:], [x["kinetic_energy_last_contact_relative"] for x in left[1:]], ":", color=colour, lw=0.8)
+    ax[0].set_ylim(25, 50)
+    ax[1].axhline(1e-6, color="k", lw=0.8)
+    _flank_figure(fig, ax, path, "flank angle [deg]", "kinetic energy left / peak (dotted: grains in contact)",
+                  "slump of the shipped ballast set with a static and a dynamic yield", 7)
 
 
 COLLAPSE_SHIPPED_GRIDS = {"48 x 20": ("48,20", 6.0), "96 x 40": ("96,40", 8.0), "192 x 80": ("192,80", 5.0)}

@@ -151,17 +151,19 @@ def test_small_sleeper_pulse_follows_linear_elastodynamics(small_pulse, referenc
     assert ref_m.max(axis=0)[2] > ref_m.max(axis=0)[1]
 
 
-def test_bed_response_is_linear_in_a_small_sleeper_load(small_pulse, tmp_path):
+@pytest.mark.parametrize("faces", ["muscl-hancock", pytest.param("godunov", marks=pytest.mark.slow)])
+def test_bed_response_is_linear_in_a_small_sleeper_load(small_pulse, tmp_path, faces):
     """A 10 mPa pulse gives 1e-3 of the 10 Pa pulse's stresses at the sensors, to 6 % of the load at
     every time (on the 10 Pa run's times: the CFL steps differ), on MUSCL-Hancock faces and on the
     first-order balanced faces: no part of the response is independent of the load.  Measured 2.3 and
     5.0 %: the limiters and the contact switches are not linear, and at 1 mPa the first-order bed's
     rest noise (1e-4 Pa) shows.  Before the fixes of docs/ballast.md, "Small loads", any load, down to
-    1 mPa, pressed the bed with 80-100 Pa."""
+    1 mPa, pressed the bed with 80-100 Pa.  The first-order faces' two runs are a slow test (2026-12-25:
+    CI time; the MUSCL-Hancock faces the example uses stay in CI)."""
     def on(t, t1, s1):
         return np.stack([np.interp(t, t1, s1[:, j]) for j in range(s1.shape[1])], axis=1)
 
-    for over in ({}, {"numerics.reconstruction": "godunov"}):
+    for over in ({} if faces == "muscl-hancock" else {"numerics.reconstruction": "godunov"},):
         if over:
             t, s = _pulse(tmp_path / "big", end=0.016, **over)[:2]
         else:  # the 10 Pa run of the test above, over the same 16 ms
