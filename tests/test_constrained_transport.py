@@ -77,8 +77,8 @@ def _distortion(eq, q):
     return [[q[eq.a_index(i, j)] for j in range(eq.dim)] for i in range(eq.dim)]
 
 
-@pytest.mark.parametrize("cells", [(32, 24), (10, 8, 12)], ids=["2d", "3d"])
-def test_constrained_transport_keeps_the_node_curl(cells):
+@pytest.mark.parametrize("cells", [(32, 24), pytest.param((10, 8, 12), marks=pytest.mark.slow)], ids=["2d", "3d"])
+def test_constrained_transport_keeps_the_node_curl(cells):  # 3D: a slow test (33 s of CI's 2 cores, 2026-12-25)
     """From a curl-free state stirred along no grid axis, the node curl of ``A`` stays at round-off with
     constrained transport (relative to the change of ``A`` over a cell); the plain face fluxes let it drift
     by a part in a hundred or so (the measured values below)."""

@@ -246,7 +246,9 @@ def test_3d_conservation_periodic():
 @pytest.mark.parametrize("base, over", [
     ("riemann_1d", ["grid.cells=[69]"]),  # 1D: a row is one cell
     ("sod", ["grid.lower=[0.0, 0.0]", "grid.upper=[1.0, 1.0]", "grid.cells=[69, 4]"]),
-    ("ballast_track_2d", ["grid.cells=[69, 8]"]),  # granular at rest, gravity along y, sleeper faces
+    # granular at rest, gravity along y, sleeper faces (a slow test: 40 s of CI's 2 cores, 2026-12-25; the granular
+    # model's strips stay in CI with the shear band)
+    pytest.param("ballast_track_2d", ["grid.cells=[69, 8]"], marks=pytest.mark.slow),
     # granular in motion, its distortion seeded with grid-scale noise that the curl cleaning acts on
     ("shear_band_2d", ["grid.cells=[69, 6]", "numerics.curl_cleaning=0.25"]),
     ("riemann_1d", ["grid.lower=[-20.0, 0.0, 0.0]", "grid.upper=[10.0, 10.0, 10.0]", "grid.cells=[69, 4, 4]",

@@ -134,6 +134,7 @@ def _slow_load(**over):
     return ds, column, sv[-1]
 
 
+@pytest.mark.slow  # 36-46 s of CI's 2 cores (2026-12-25); the bound's face-level tests above and below stay in CI
 def test_static_bound_spreads_a_slow_load_where_minmod_carries_it_down_as_a_column():
     """A slow (0.2 s) 1 kPa sleeper load at its peak on 48 x 16 cells (2.4 x 0.4 m, the sleeper in the
     middle), the vertical stress under the sleeper over the top cell's: plain MUSCL-Hancock carries
