@@ -855,10 +855,11 @@ STATIC_YIELD_SLUMPS = {
     "static 0.06, acoustic": (["relaxation.static_yield_strain=0.06"], 8.0),
     "static 0.06, kinetic": (["relaxation.static_yield_strain=0.06", KINETIC], 8.0),
     "static 0.05, kinetic": (["relaxation.static_yield_strain=0.05", KINETIC], 8.0),
+    "static 0.07, kinetic": (["relaxation.static_yield_strain=0.07", KINETIC], 8.0),
     "static 0.06, kinetic, healing 0.2 s, weakening 0.01": (
         ["relaxation.static_yield_strain=0.06", KINETIC, "relaxation.healing_time=0.2",
          "relaxation.weakening_strain=0.01"], 8.0),
-    "static 0.06, kinetic, 192 x 48": (["relaxation.static_yield_strain=0.06", KINETIC, "grid.cells=[192, 48]"], 4.0),
+    "static 0.06, kinetic, 192 x 48": (["relaxation.static_yield_strain=0.06", KINETIC, "grid.cells=[192, 48]"], 8.0),
 }
 
 

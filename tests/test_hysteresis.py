@@ -169,3 +169,25 @@ def test_a_slump_with_a_static_yield_holds_its_edge_beyond_the_dynamic_yield(tmp
     assert g[grains].max() <= YS * (1 + 1e-3)
     mass = ds.density.sum(("x", "y")).values
     assert mass[-1] == pytest.approx(mass[0], rel=1e-6)
+
+
+@pytest.mark.slow
+def test_a_static_yield_raises_the_shipped_slumps_flank_but_not_in_order(tmp_path):
+    """The shipped set's slump (96 x 24, 8 s) with the kinetic flux between loose cells: with a static yield
+    strain of 0.06 the flank over the last 1.5 s lies in 38-40.5 degrees (measured 38.7-39.4; 32.6-33.0
+    without the option), and with 0.05 below 33 (measured 31.1-31.8): the angle is set by the slips, not in
+    order with the static yield; in neither do the grains stop (docs/piles.md, "A static and a dynamic
+    yield"; about 12 minutes here)."""
+    import hertzflow
+    from hertzflow.analysis import repose
+
+    flanks = {}
+    for ys in (0.06, 0.05):
+        ds = hertzflow.run("examples/repose_ballast_2d.toml",
+                           [f"relaxation.static_yield_strain={ys}", 'numerics.loose_flux="kinetic"', "time.end=8.0",
+                            "time.outputs=80"], output=tmp_path / str(ys))
+        late = [k for k in range(len(ds.time)) if ds.time.values[k] >= 6.5 - 1e-9]
+        flanks[ys] = np.array([repose.angle_of_repose(*repose.deposit(ds, 1, [0.0], 0.3, time=k)).angle for k in late])
+        assert ds.attrs["kinetic_energy_last_relative"] > 1e-5  # not settled
+    assert np.all((flanks[0.06] >= 38.0) & (flanks[0.06] <= 40.5)), flanks[0.06]
+    assert np.all(flanks[0.05] < 33.0), flanks[0.05]
