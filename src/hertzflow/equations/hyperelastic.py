@@ -99,7 +99,7 @@ class Hyperelastic:
     #: weight ``theta`` of the traction jump in the acoustic flux's face velocity (``numerics.traction_dissipation``)
     traction_dissipation: float = static(1.0)
     #: plastic dilatancy of the yield relaxation (``relaxation.dilatancy_angle > 0``): one more conserved
-    #: variable, the elastic density ``rho_e = rho J_p`` (last in the layout)
+    #: variable, the elastic density ``rho_e = rho J_p`` (after the distortion in the layout)
     dilatancy: bool = static(False)
     #: ``sin psi``: plastic dilation per unit plastic shear, ``d ln J_p = sin psi d gamma_p``
     dilatancy_sine: float = 0.0
@@ -128,7 +128,7 @@ class Hyperelastic:
 
     @property
     def elastic_index(self) -> int:
-        """Index of the elastic density ``rho_e`` (``dilatancy`` only): the last."""
+        """Index of the elastic density ``rho_e`` (``dilatancy`` only): after the distortion."""
         return 1 + self.dim + self.dim * self.dim
 
     @property
