@@ -177,7 +177,7 @@ def test_a_static_yield_raises_the_shipped_slumps_flank_but_not_in_order(tmp_pat
     strain of 0.06 the flank over the last 1.5 s lies in 38-40.5 degrees (measured 38.7-39.4; 32.6-33.0
     without the option), and with 0.05 below 33 (measured 31.1-31.8): the angle is set by the slips, not in
     order with the static yield; in neither do the grains stop (docs/piles.md, "A static and a dynamic
-    yield"; about 12 minutes here)."""
+    yield"; about 6 minutes here)."""
     import hertzflow
     from hertzflow.analysis import repose
 
