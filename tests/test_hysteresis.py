@@ -186,8 +186,7 @@ def test_a_static_yield_raises_the_shipped_slumps_flank_but_not_in_order(tmp_pat
         ds = hertzflow.run("examples/repose_ballast_2d.toml",
                            [f"relaxation.static_yield_strain={ys}", 'numerics.loose_flux="kinetic"', "time.end=8.0",
                             "time.outputs=80"], output=tmp_path / str(ys))
-        late = [k for k in range(len(ds.time)) if ds.time.values[k] >= 6.5 - 1e-9]
-        flanks[ys] = np.array([repose.angle_of_repose(*repose.deposit(ds, 1, [0.0], 0.3, time=k)).angle for k in late])
+        flanks[ys] = repose.flank_angles(ds, 6.5 - 1e-9)
         assert ds.attrs["kinetic_energy_last_relative"] > 1e-5  # not settled
     assert np.all((flanks[0.06] >= 38.0) & (flanks[0.06] <= 40.5)), flanks[0.06]
     assert np.all(flanks[0.05] < 33.0), flanks[0.05]

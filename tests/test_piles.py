@@ -602,9 +602,7 @@ def test_infinite_slope_on_a_coulomb_floor(mu):
 
 def _late_flanks(ds, after):
     """Flank angles of the snapshots at ``t >= after`` (the issue's fit, level alpha_c0 / 2)."""
-    level = 0.5 * float(ds.attrs["critical_volume_fraction"])
-    return np.array([repose.angle_of_repose(*repose.deposit(ds, 1, [0.0], level, time=k)).angle
-                     for k in np.flatnonzero(ds.time.values >= after)])
+    return repose.flank_angles(ds, after)
 
 
 @pytest.mark.slow

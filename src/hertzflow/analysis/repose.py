@@ -111,6 +111,14 @@ def for_case(sim, ds) -> dict:
     return out
 
 
+def flank_angles(ds, after=-np.inf) -> np.ndarray:
+    """Fitted flank angles [deg] of the snapshots at ``t >= after`` of a 2D deposit result (pile axis at
+    x = 0, the issue's surface level ``alpha_c0 / 2`` from the run's attributes)."""
+    level = 0.5 * float(ds.attrs["critical_volume_fraction"])
+    return np.array([angle_of_repose(*deposit(ds, 1, [0.0], level, time=k)).angle
+                     for k in np.flatnonzero(ds.time.values >= after)])
+
+
 def kinetic_energy_left(ds, level, cell_volume, time=-1) -> dict:
     """Where the kinetic energy of snapshot ``time`` is: ``kinetic_energy_last`` in all cells and
     ``kinetic_energy_last_deposit`` in the cells of the deposit (volume fraction at least ``level``,
