@@ -132,33 +132,34 @@ def test_case_keys_of_the_hysteresis_are_checked():
     eq = Simulation.from_case(c).eq
     assert eq.hysteresis and eq.static_yield_strain == 0.05 and eq.stop_inertial_number == 2e-3
     assert eq.grain_diameter == 0.05 and "rest_fraction" in eq.output_names
+    unset = {"static_yield_strain": None}  # the shipped set has a static yield: these keys need one
     for bad, msg in [({"static_yield_strain": 0.03}, "must be above relaxation.yield_strain = 0.04"),
-                     ({"stop_inertial_number": 2e-3}, "only used with relaxation.static_yield_strain"),
-                     ({"healing_time": 0.1}, "healing_time: only used with relaxation.static_yield_strain"),
-                     ({"weakening_strain": 0.01}, "weakening_strain: only used with relaxation.static_yield_strain"),
+                     ({**unset, "stop_inertial_number": 2e-3}, "only used with relaxation.static_yield_strain"),
+                     ({**unset, "healing_time": 0.1}, "healing_time: only used with relaxation.static_yield_strain"),
+                     ({**unset, "weakening_strain": 0.01}, "weakening_strain: only used with relaxation.static_yield_strain"),
                      ({"static_yield_strain": 0.05, "healing_time": -1.0}, "healing_time"),
                      ({"static_yield_strain": 0.05, "stop_inertial_number": 0.0}, "stop_inertial_number"),
                      ({"model": "maxwell", "static_yield_strain": 0.05}, "needs relaxation.model = 'yield'")]:
         c = case_dict("repose_ballast_2d")
-        c["relaxation"] = {**c["relaxation"], **bad}
+        c["relaxation"] = {k: v for k, v in {**c["relaxation"], **bad}.items() if v is not None}
         with pytest.raises(CaseError, match=msg):
             load_case(c)
     c = case_dict("repose_ballast_2d")
     del c["relaxation"]["yield_strain"]
-    c["relaxation"]["static_yield_strain"] = 0.05
     with pytest.raises(CaseError, match="needs relaxation.yield_strain"):
         load_case(c)
 
 
 def test_a_slump_with_a_static_yield_holds_its_edge_beyond_the_dynamic_yield(tmp_path):
-    """A coarse slump of the shipped ballast set (24 x 6, 0.4 s) with a static yield strain of 0.06: grains
+    """A coarse slump of the shipped ballast set (24 x 6, 0.4 s; static yield strain 0.06): grains
     at its edge, loaded slowly by gravity, are at rest (``m = 1``) with shear strains between the dynamic
     yield (0.04, the most the set's own relaxation lets them take) and the static one, and no grains pass
     the static yield; the mass is kept (walls and floor) and ``rho m`` stays within ``[0, rho]``."""
     import hertzflow
 
-    ds = hertzflow.run("examples/repose_ballast_2d.toml", ["grid.cells=[24, 6]", "time.end=0.4", "time.outputs=8",
-                                                           "relaxation.static_yield_strain=0.06"], output=tmp_path)
+    ds = hertzflow.run("examples/repose_ballast_2d.toml", ["grid.cells=[24, 6]", "time.end=0.4", "time.outputs=8"],
+                       output=tmp_path)
+    assert Simulation.from_case("examples/repose_ballast_2d.toml").eq.static_yield_strain == YS
     m = ds.rest_fraction.transpose("time", "x", "y").values
     assert m.min() >= 0.0 and m.max() <= 1.0
     g = ds.shear_strain.transpose("time", "x", "y").values
@@ -173,10 +174,10 @@ def test_a_slump_with_a_static_yield_holds_its_edge_beyond_the_dynamic_yield(tmp
 
 @pytest.mark.slow
 def test_a_static_yield_raises_the_shipped_slumps_flank_but_not_in_order(tmp_path):
-    """The shipped set's slump (96 x 24, 8 s) with the kinetic flux between loose cells: with a static yield
+    """The shipped set's slump (96 x 24, 8 s, the kinetic flux between loose cells): with its static yield
     strain of 0.06 the flank over the last 1.5 s lies in 38-40.5 degrees (measured 38.7-39.4; 32.6-33.0
-    without the option), and with 0.05 below 33 (measured 31.1-31.8): the angle is set by the slips, not in
-    order with the static yield; in neither do the grains stop (docs/piles.md, "A static and a dynamic
+    without a static yield), and with 0.05 below 33 (measured 31.1-31.8): the angle is set by the slips, not
+    in order with the static yield; in neither do the grains stop (docs/piles.md, "A static and a dynamic
     yield"; about 6 minutes here)."""
     import hertzflow
     from hertzflow.analysis import repose
@@ -184,8 +185,8 @@ def test_a_static_yield_raises_the_shipped_slumps_flank_but_not_in_order(tmp_pat
     flanks = {}
     for ys in (0.06, 0.05):
         ds = hertzflow.run("examples/repose_ballast_2d.toml",
-                           [f"relaxation.static_yield_strain={ys}", 'numerics.loose_flux="kinetic"', "time.end=8.0",
-                            "time.outputs=80"], output=tmp_path / str(ys))
+                           [f"relaxation.static_yield_strain={ys}", "time.end=8.0", "time.outputs=80"],
+                           output=tmp_path / str(ys))
         flanks[ys] = repose.flank_angles(ds, 6.5 - 1e-9)
         assert ds.attrs["kinetic_energy_last_relative"] > 1e-5  # not settled
     assert np.all((flanks[0.06] >= 38.0) & (flanks[0.06] <= 40.5)), flanks[0.06]

@@ -1,5 +1,6 @@
 """Deposits: free surface and angle of repose, the settling criterion, the relaxation of the
 distortion, the vacuum's mass, and the issue's pile criteria (measured: not met, docs/piles.md)."""
+import tomllib
 from pathlib import Path
 
 import jax.numpy as jnp
@@ -121,8 +122,6 @@ def test_relaxation_leaves_rigid_rotations():
 def heap():
     """A 20 degree heap on a rough floor: the acoustic flux, yield relaxation and loose support (the
     best-behaved variant of docs/piles.md: 0.300 -> 0.298 m in 1 s on this grid, still creeping)."""
-    import tomllib
-
     from pathlib import Path
 
     case = tomllib.loads(Path("examples/pile_stability_2d.toml").read_text())
@@ -271,8 +270,6 @@ def test_deposit_keys_are_validated(over, message):
 
     base = ['initial.type="body"', 'initial.shape="layer"', "initial.height=0.3", "physics.gravity=[0.0, -9.81]",
             "numerics.vacuum_fraction=1e-8", "grid.lower=[0.0, 0.0]", "grid.upper=[1.0, 0.5]"]
-    import tomllib
-
     case = tomllib.loads(Path("examples/shear_band_2d.toml").read_text())
     case["initial"] = {"type": "body", "shape": "layer", "height": 0.3}
     if 'material.model="hertz"' in over:
@@ -313,8 +310,6 @@ def test_preparation_keys_are_validated():
 
 
 def _pile_material():
-    import tomllib
-
     case = tomllib.loads(Path("examples/pile_stability_2d.toml").read_text())
     case.pop("study"), case.pop("piles")
     return case, Simulation.from_case(case).eq.material
@@ -668,21 +663,41 @@ def test_ballast_slump_gives_a_flank_of_35_to_45_degrees(slump):
 
 @pytest.fixture(scope="module")
 def repose_ballast(tmp_path_factory):
-    """examples/repose_ballast_2d.toml, full size (96 x 24 cells, 6 s; about three minutes here)."""
+    """examples/repose_ballast_2d.toml, full size (96 x 24 cells, 6 s; about four minutes here)."""
     from conftest import EXAMPLES
     from hertzflow.simulation import run
 
     return run(EXAMPLES / "repose_ballast_2d.toml", output=tmp_path_factory.mktemp("repose"))
 
 
+def _dynamic_yield_set(loose_flux):
+    """The shipped ballast set without its static yield, with ``loose_flux`` between loose cells: the set
+    as shipped on 2026-12-24 (``"acoustic"``), one yield strain for grains at rest and flowing."""
+    from conftest import EXAMPLES
+
+    case = tomllib.loads((EXAMPLES / "repose_ballast_2d.toml").read_text())
+    del case["relaxation"]["static_yield_strain"]
+    case["numerics"]["loose_flux"] = loose_flux
+    return case
+
+
+@pytest.fixture(scope="module")
+def repose_dynamic(tmp_path_factory):
+    """The shipped slump with one yield and the acoustic flux between loose cells (6 s; three minutes here)."""
+    from hertzflow.simulation import run
+
+    return run(_dynamic_yield_set("acoustic"), output=tmp_path_factory.mktemp("repose_dynamic"))
+
+
 @pytest.mark.slow
 def test_shipped_ballast_set_gives_a_flank_of_35_to_45_degrees(repose_ballast):
     """The shipped parameter set for railway ballast (examples/repose_ballast_2d.toml: a steeper energy
-    yielding below its stress-ratio peak): the low block keeps its top and slumps into a flank that lies in
-    the 35-45 degree range of ballast in every snapshot of the last second (measured 35.4-36.1 from 3.6 to
-    8 s on these 96 x 24 cells, 35.4-36.3 from 1.2 to 3 s on 192 x 48: docs/piles.md), below the
-    arctangent of its yield stress ratio (39.0 degrees), and its grains have slowed to a few mm/s.  The
-    example ends at 6 s: the grains never stop, and by 12-30 s the flank has crept to 33.6-35.2 degrees."""
+    yielding below its stress-ratio peak once flowing, held to a higher static yield at rest, with the
+    kinetic flux between loose cells): the low block keeps its top and slumps into a flank that lies in the
+    35-45 degree range of ballast in every snapshot of the last second, within 2 degrees of the slope of a
+    coaxial flow at the dynamic yield, atan(q/p) = 39.0 (measured 39.3-40.4 from 5 to 6 s, still settling;
+    38.9-39.3 from 7 to 8 s on these 96 x 24 cells, 37.6-38.6 on 144 x 36 and 39.5-39.7 on 192 x 48:
+    docs/piles.md, "The shipped set with a static yield"), and its grains have slowed to a few mm/s."""
     from hertzflow.analysis.hyperbolicity import stress_ratio
 
     ds = repose_ballast
@@ -694,7 +709,7 @@ def test_shipped_ballast_set_gives_a_flank_of_35_to_45_degrees(repose_ballast):
     assert np.all((flanks >= 35.0) & (flanks <= 45.0)), flanks
     sim = Simulation.from_case("examples/repose_ballast_2d.toml")
     ratio = float(np.asarray(stress_ratio(sim.eq.material, 0.62, np.array([sim.eq.yield_strain]), 2)[0])[0])
-    assert np.all(flanks < np.degrees(np.arctan(ratio))), (flanks, ratio)
+    assert np.all(np.abs(flanks - np.degrees(np.arctan(ratio))) < 2.0), (flanks, ratio)
     level = 0.5 * float(ds.attrs["critical_volume_fraction"])
     last = ds.isel(time=-1)
     grains = last.volume_fraction.values > level
@@ -702,13 +717,14 @@ def test_shipped_ballast_set_gives_a_flank_of_35_to_45_degrees(repose_ballast):
 
 
 @pytest.mark.slow
-def test_kinetic_energy_left_in_the_shipped_slump_is_that_of_cells_falling_at_sqrt_g_dy(repose_ballast):
-    """What the settling criterion sees at the end of the shipped set's slump: over 90 % of the kinetic energy
+def test_kinetic_energy_left_in_the_dynamic_yield_slump_is_that_of_cells_falling_at_sqrt_g_dy(repose_dynamic):
+    """What the settling criterion sees at the end of the slump of the shipped set without its static yield
+    and with the acoustic flux between loose cells (the set shipped on 2026-12-24): over 90 % of the kinetic energy
     is outside the deposit, in partly filled cells above the surface, and they fall at the speed at which the
     ram pressure of their pressureless collision with the cell below, rho u^2, carries their weight over a
     cell, sqrt(g dy) (measured at 6 s: 98 % at 0.338 m/s against 0.350; 0.244 against 0.248 on the tall
     column's 192 x 80 cells; docs/piles.md, "Where the kinetic energy left is")."""
-    ds = repose_ballast
+    ds = repose_dynamic
     assert ds.attrs["kinetic_energy_last_deposit"] < 0.1 * ds.attrs["kinetic_energy_last"]
     last = ds.isel(time=-1)
     ke = (0.5 * last.density * (last.velocity_x ** 2 + last.velocity_y ** 2)).values
@@ -719,25 +735,24 @@ def test_kinetic_energy_left_in_the_shipped_slump_is_that_of_cells_falling_at_sq
 
 
 @pytest.fixture(scope="module")
-def repose_ballast_kinetic(tmp_path_factory):
-    """examples/repose_ballast_2d.toml with the kinetic flux between loose cells (6 s; about three minutes here)."""
-    from conftest import EXAMPLES
+def repose_dynamic_kinetic(tmp_path_factory):
+    """The shipped slump with one yield and the kinetic flux between loose cells (6 s; three minutes here)."""
     from hertzflow.simulation import run
 
-    return run(EXAMPLES / "repose_ballast_2d.toml", ['numerics.loose_flux="kinetic"'],
-               output=tmp_path_factory.mktemp("repose_kinetic"))
+    return run(_dynamic_yield_set("kinetic"), output=tmp_path_factory.mktemp("repose_dynamic_kinetic"))
 
 
 @pytest.mark.slow
-def test_kinetic_loose_flux_lands_the_hovering_dust_of_the_shipped_slump(repose_ballast, repose_ballast_kinetic):
-    """The shipped set's slump with ``numerics.loose_flux = "kinetic"`` against the acoustic flux, at 6 s
+def test_kinetic_loose_flux_lands_the_hovering_dust_of_the_dynamic_yield_slump(repose_dynamic, repose_dynamic_kinetic):
+    """The slump of the shipped set without its static yield (one yield strain, as shipped on 2026-12-24)
+    with ``numerics.loose_flux = "kinetic"`` against the acoustic flux, at 6 s
     (docs/piles.md, "The kinetic flux between loose cells"): the kinetic energy left is under a fifth of the
     acoustic flux's (measured 0.075), the vacuum treatment adds no mass (under 1e-9 of the total; 4e-7 with the
     acoustic flux), and the deposit's part is within a factor 3 of the acoustic flux's.  Most of what is left
     is still outside the deposit (measured 85 %), no longer hovering but a stream that the creeping loose
     surface cells send over the edges of the staircase flank; fed at rest and draining at its own speed, it
     falls at ``sqrt(g dy)`` (measured 0.346 m/s against 0.350 at 6 s, 0.398 at 8 s)."""
-    kin, ac = repose_ballast_kinetic, repose_ballast
+    kin, ac = repose_dynamic_kinetic, repose_dynamic
     assert kin.attrs["kinetic_energy_last_relative"] < 0.2 * ac.attrs["kinetic_energy_last_relative"]
     assert kin.attrs["vacuum_mass_added_relative"] < 1e-9 < ac.attrs["vacuum_mass_added_relative"]
     ratio = kin.attrs["kinetic_energy_last_deposit"] / ac.attrs["kinetic_energy_last_deposit"]
@@ -751,39 +766,46 @@ def test_kinetic_loose_flux_lands_the_hovering_dust_of_the_shipped_slump(repose_
     assert fall == pytest.approx(np.sqrt(9.81 * dy), rel=0.15), fall
 
 
-def _shipped_set_on_the_column():
-    """column_collapse_ballast_2d's tall column (a = 2) with the material, relaxation and faces of the shipped
-    ballast set (repose_ballast_2d); docs/make_figures.shipped_set_on_the_column builds the same case."""
-    import tomllib
-
+def _shipped_set_on_the_column(ballast_set=None):
+    """column_collapse_ballast_2d's tall column (a = 2) with the material, relaxation and faces of a ballast
+    set (a case dict; by default the shipped one, repose_ballast_2d); docs/make_figures.shipped_set_on_the_column
+    builds the same case."""
     from conftest import EXAMPLES
 
     column = tomllib.loads((EXAMPLES / "column_collapse_ballast_2d.toml").read_text())
-    shipped = tomllib.loads((EXAMPLES / "repose_ballast_2d.toml").read_text())
+    shipped = ballast_set or tomllib.loads((EXAMPLES / "repose_ballast_2d.toml").read_text())
     for section in ("material", "relaxation", "numerics"):
         column[section] = shipped[section]
     return column
 
 
 @pytest.mark.slow
-def test_shipped_ballast_set_on_the_tall_collapse_gives_a_ballast_flank(tmp_path):
+@pytest.mark.parametrize("ballast_set, top", [("shipped", (0.31, 0.35)), ("dynamic yield", (0.29, 0.31))])
+def test_shipped_ballast_set_on_the_tall_collapse_gives_a_ballast_flank(ballast_set, top, tmp_path):
     """The shipped set on the tall column (0.4 m high, 0.2 m half-width), 96 x 40 cells to 4 s (about four
-    minutes here): the column falls to 0.29-0.31 m, and every snapshot over 3-4 s has its flank in the 35-45
-    degree range of ballast, with the grains in contact creeping at under 6 mm/s.  Measured: 37.4-38.5 degrees,
-    top 0.297 m, 4.2 mm/s; 37.1-37.8 from 4 to 8 s; on 192 x 80 the deposit's surface is the same to a cell,
-    its fitted flank 33.8-34.5 at 2-5 s (docs/piles.md, "The shipped set on the tall collapse")."""
+    minutes here): every snapshot over 3-4 s has its flank in the 35-45 degree range of ballast, and the
+    grains in contact slow down over that second, to under 1 cm/s.  With its static yield the column keeps
+    more of its height (measured: top 0.328 m, flank 39.9-42.6 degrees and falling, grains at 10.5 mm/s at
+    3 s and 6.1 at 4 s; docs/piles.md, "The shipped set with a static yield").  With one yield strain (the
+    set as shipped on 2026-12-24) it falls to a quarter of its height: top 0.297 m, 37.4-38.5 degrees,
+    4.2 mm/s; 37.1-37.8 from 4 to 8 s; on 192 x 80 the deposit's surface is the same to a cell, its fitted
+    flank 33.8-34.5 at 2-5 s (docs/piles.md, "The shipped set on the tall collapse")."""
     from hertzflow.simulation import run
 
-    ds = run(_shipped_set_on_the_column(), ["grid.cells=[96,40]", "time.end=4.0", "time.outputs=40"],
-             output=tmp_path)
+    case = _shipped_set_on_the_column(None if ballast_set == "shipped" else _dynamic_yield_set("acoustic"))
+    ds = run(case, ["grid.cells=[96,40]", "time.end=4.0", "time.outputs=40"], output=tmp_path)
     assert ds.attrs["status"] == "completed"
     r, h = repose.deposit(ds, 1, [0.0], 0.3, time=-1)
-    assert 0.29 <= h.max() <= 0.31, h.max()
+    assert top[0] <= h.max() <= top[1], h.max()
     flanks = _late_flanks(ds, 3.0)
     assert np.all((flanks >= 35.0) & (flanks <= 45.0)), flanks
-    last = ds.isel(time=-1)
-    grains = last.volume_fraction.values > 0.3
-    assert np.sqrt(np.mean((last.velocity_x.values ** 2 + last.velocity_y.values ** 2)[grains])) < 6e-3
+
+    def grains_speed(k):
+        s = ds.isel(time=k)
+        grains = s.volume_fraction.values > 0.3
+        return np.sqrt(np.mean((s.velocity_x.values ** 2 + s.velocity_y.values ** 2)[grains]))
+
+    assert grains_speed(-1) < min(1e-2, grains_speed(-11)), (grains_speed(-11), grains_speed(-1))
 
 
 def test_mohr_coulomb_slope_is_the_mohr_circle_through_the_slope_plane():
@@ -909,12 +931,10 @@ def test_heap_above_the_shipped_ballast_sets_angle_slumps_to_it(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured (2026-12-24): the shipped set's slump never stops; its flank is at 36 "
-                   "degrees from 5 to 10 s, 34.5-35.2 from 12.5 to 27.5 s and 33.6 at 30 s, the foot advancing and the "
-                   "grains creeping at 0.4-0.7 mm/s (docs/piles.md)")
 def test_shipped_ballast_set_keeps_its_flank_in_the_ballast_range_for_30_s(tmp_path):
     """examples/repose_ballast_2d.toml run on to 30 s: every flank of the last 20 s lies in 35-45 degrees
-    (about 4 minutes here)."""
+    (measured 38.2-39.9 from 10 to 30 s; with one yield strain, as shipped on 2026-12-24, the flank crept
+    to 34.5-35.2 degrees at 12-28 s and 33.6 at 30 s: docs/piles.md; about 25 minutes here)."""
     from conftest import EXAMPLES
     from hertzflow.simulation import run
 
