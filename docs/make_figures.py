@@ -63,6 +63,7 @@ def main():
     slump_dilatancy(FIG / "slump_dilatancy.png")
     repose_ballast(FIG / "repose_ballast.png")
     static_yield(FIG / "static_yield.png")
+    shipped_set_grids(FIG / "shipped_set_grids.png")
     collapse_shipped_set(FIG / "collapse_shipped_set.png")
     heaps_on_slump_faces(FIG / "heaps_on_slump_faces.png")
     heaps_first_order(FIG / "heaps_first_order.png")
@@ -792,8 +793,25 @@ def slump_dilatancy(path, runs=None, end=4.0, shown="psi 15, zeta_max 0.5"):
     _save_with_flank_panel(fig, ax[0], path, 7)
 
 
-#: the slump with yield below the stress-ratio peak: label -> (case, overrides, end [s]); ``examples/repose_ballast_2d.toml``
-#: is the shipped ballast set (Dalpha 0.07, yield at gamma_s = 0.04)
+def dynamic_yield_set(loose_flux="acoustic"):
+    """The shipped ballast set (``examples/repose_ballast_2d.toml``) without its static yield, with ``loose_flux``
+    between loose cells: the set as shipped on 2026-12-24, one yield strain (0.04) for grains at rest and
+    flowing; the figures of docs/piles.md up to "A static and a dynamic yield" were made with it."""
+    import tomllib
+
+    case = tomllib.loads((ROOT / "examples" / "repose_ballast_2d.toml").read_text())
+    del case["relaxation"]["static_yield_strain"]
+    case["numerics"]["loose_flux"] = loose_flux
+    return case
+
+
+def _example(case):
+    """A case by name: ``"repose_dynamic"`` is ``dynamic_yield_set()``, other names are files of examples/."""
+    return dynamic_yield_set() if case == "repose_dynamic" else ROOT / "examples" / f"{case}.toml"
+
+
+#: the slump with yield below the stress-ratio peak: label -> (case, overrides, end [s]); ``"repose_dynamic"``
+#: is the ballast set shipped on 2026-12-24 (Dalpha 0.07, yield at gamma_s = 0.04; ``dynamic_yield_set``)
 YIELD_SLUMPS = {
     "ballast set (0.045), yield at its peak": ("slump_ballast_2d", [], 8.0),
     "0.05, at its peak": ("slump_ballast_2d", ["material.threshold_drop=0.05", "relaxation.loose_friction=0.984"], 8.0),
@@ -805,8 +823,8 @@ YIELD_SLUMPS = {
                                               "relaxation.loose_friction=1.19"], 8.0),
     "0.07, yield 0.035": ("slump_ballast_2d", ["material.threshold_drop=0.07", "relaxation.yield_strain=0.035",
                                                "relaxation.loose_friction=1.008"], 8.0),
-    "0.07, yield 0.04 (repose_ballast_2d)": ("repose_ballast_2d", [], 8.0),
-    "0.07, yield 0.04, 192 x 48": ("repose_ballast_2d", ["grid.cells=[192,48]"], 3.0),
+    "0.07, yield 0.04 (repose_ballast_2d)": ("repose_dynamic", [], 8.0),
+    "0.07, yield 0.04, 192 x 48": ("repose_dynamic", ["grid.cells=[192,48]"], 3.0),
     "0.07, yield 0.045": ("slump_ballast_2d", ["material.threshold_drop=0.07", "relaxation.yield_strain=0.045",
                                                "relaxation.loose_friction=1.50"], 6.0),
     "0.08, yield 0.035": ("slump_ballast_2d", ["material.threshold_drop=0.08", "relaxation.yield_strain=0.035",
@@ -829,13 +847,13 @@ def repose_ballast(path, runs=None):
     print("|---|---|---|---|---|---|")
     for label, (case, over, end) in YIELD_SLUMPS.items():
         over = over + [f"time.end={end}", f"time.outputs={int(10 * end)}"]
-        ds = runs[label] if runs is not None else run(ROOT / "examples" / f"{case}.toml", over)
+        ds = runs[label] if runs is not None else run(_example(case), over)
         t = ds.time.values
         level = 0.5 * float(ds.attrs["critical_volume_fraction"])
         angle = _flank_angles(ds, level)
         speed = np.array([_grains_rms_speed(ds, k, level) for k in range(len(t))])
         tail = angle[t >= t[-1] - 1.0 - 1e-9]
-        eq = Simulation.from_case(ROOT / "examples" / f"{case}.toml", over).eq
+        eq = Simulation.from_case(_example(case), over).eq
         ratio = float(np.asarray(stress_ratio(eq.material, 0.62, np.array([eq.yield_strain]), 2)[0])[0])
         print(f"| {label} | {ratio:.3f} | {end:g} | {np.nanmin(tail):.1f}-{np.nanmax(tail):.1f} | "
               f"{np.degrees(np.arctan(ratio)):.1f} | {1e3 * speed[-1]:.1f} |")
@@ -848,7 +866,8 @@ def repose_ballast(path, runs=None):
 
 
 KINETIC = 'numerics.loose_flux="kinetic"'
-#: the shipped set's slump with a static yield (``relaxation.static_yield_strain``): label -> (overrides, end [s])
+#: the slump of the set of 2026-12-24 (``dynamic_yield_set``) with a static yield (``relaxation.static_yield_strain``):
+#: label -> (overrides, end [s]); "static 0.06, kinetic" is the set shipped since 2026-12-25
 STATIC_YIELD_SLUMPS = {
     "acoustic flux (the example)": ([], 8.0),
     "kinetic flux": ([KINETIC], 8.0),
@@ -877,7 +896,7 @@ def static_yield(path, runs=None):
     print("|---|---|---|---|")
     for i, (label, (over, end)) in enumerate(STATIC_YIELD_SLUMPS.items()):
         over = over + [f"time.end={end}", f"time.outputs={int(10 * end)}"]
-        ds = runs[label] if runs is not None else run(ROOT / "examples" / "repose_ballast_2d.toml", over)
+        ds = runs[label] if runs is not None else run(dynamic_yield_set(), over)
         t = ds.time.values
         level = 0.5 * float(ds.attrs["critical_volume_fraction"])
         cell = float(ds.x[1] - ds.x[0]) * float(ds.y[1] - ds.y[0])
@@ -899,16 +918,59 @@ def static_yield(path, runs=None):
                   "slump of the shipped ballast set with a static and a dynamic yield", 7)
 
 
+#: the shipped set's slump (``examples/repose_ballast_2d.toml``, static yield 0.06, kinetic flux) on three grids:
+#: label -> (cells, end [s])
+SHIPPED_GRIDS = {"96 x 24": ("96,24", 30.0), "144 x 36": ("144,36", 12.0), "192 x 48": ("192,48", 8.0)}
+
+
+def shipped_set_grids(path, runs=None):
+    """The shipped set's slump on three grids (``SHIPPED_GRIDS``): flank angle and the kinetic energy left (all
+    cells, and the grains in contact) against time, and the table of docs/piles.md, "The shipped set with a
+    static yield" (about 2 hours on 2 cores).  ``runs``: the datasets by label, if already computed."""
+    import matplotlib.pyplot as plt
+
+    from hertzflow.analysis import repose
+
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4))
+    print("| grid | to [s] | flank over 4-5, 7-8, 11-12, 20-30 s [deg] | top at the end [m] | grains' rms speed at "
+          "the end [mm/s] | kinetic energy left at the end: all, deposit, grains in contact |")
+    print("|---|---|---|---|---|---|")
+    for i, (label, (cells, end)) in enumerate(SHIPPED_GRIDS.items()):
+        ds, t, level, angle = _grid_run(ROOT / "examples" / "repose_ballast_2d.toml", runs, label, cells, end)
+        cell = float(ds.x[1] - ds.x[0]) * float(ds.y[1] - ds.y[0])
+        left = [repose.kinetic_energy_left(ds, level, cell, time=k) for k in range(len(t))]
+        spans = []
+        for a, b in ((4, 5), (7, 8), (11, 12), (20, 30)):
+            x = angle[(t >= a - 1e-9) & (t <= b + 1e-9)]
+            spans.append(f"{np.nanmin(x):.1f}-{np.nanmax(x):.1f}" if t[-1] >= b - 1e-9 else "-")
+        _, h = repose.deposit(ds, 1, [0.0], level, time=-1)
+        last = left[-1]
+        speed = 1e3 * _grains_rms_speed(ds, -1, level)
+        print(f"| {label} | {end:g} | {', '.join(spans)} | {h.max():.3f} | {speed:.1f} | "
+              f"{last['kinetic_energy_last_relative']:.1e}, {last['kinetic_energy_last_deposit_relative']:.1e}, "
+              f"{last['kinetic_energy_last_contact_relative']:.1e} |")
+        colour = f"C{i}"
+        ax[0].plot(t, angle, "-", color=colour, label=label)
+        ax[1].semilogy(t[1:], [x["kinetic_energy_last_relative"] for x in left[1:]], "-", color=colour, lw=0.8,
+                       label=label)
+        ax[1].semilogy(t[1:], [x["kinetic_energy_last_contact_relative"] for x in left[1:]], ":", color=colour, lw=0.8)
+    ax[0].set_ylim(30, 50)
+    ax[1].axhline(1e-6, color="k", lw=0.8)
+    _flank_figure(fig, ax, path, "flank angle [deg]", "kinetic energy left / peak (dotted: grains in contact)",
+                  "slump of the shipped ballast set (static yield 0.06, kinetic flux) on three grids", 8)
+
+
 COLLAPSE_SHIPPED_GRIDS = {"48 x 20": ("48,20", 6.0), "96 x 40": ("96,40", 8.0), "192 x 80": ("192,80", 5.0)}
 
 
-def shipped_set_on_the_column():
+def shipped_set_on_the_column(shipped=None):
     """The case of ``column_collapse_ballast_2d`` (the tall column, a = 2) with the material, relaxation and
-    faces of the shipped ballast set (``repose_ballast_2d``)."""
+    faces of the ballast set ``shipped`` (a case dict; by default the set of 2026-12-24, ``dynamic_yield_set``,
+    with which the figure of docs/piles.md, "The shipped set on the tall collapse", was made)."""
     import tomllib
 
     column = tomllib.loads((ROOT / "examples" / "column_collapse_ballast_2d.toml").read_text())
-    shipped = tomllib.loads((ROOT / "examples" / "repose_ballast_2d.toml").read_text())
+    shipped = dynamic_yield_set() if shipped is None else shipped
     for section in ("material", "relaxation", "numerics"):
         column[section] = shipped[section]
     return column
