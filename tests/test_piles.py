@@ -696,7 +696,7 @@ def test_shipped_ballast_set_gives_a_flank_of_35_to_45_degrees(repose_ballast):
     kinetic flux between loose cells): the low block keeps its top and slumps into a flank that lies in the
     35-45 degree range of ballast in every snapshot of the last second, within 2 degrees of the slope of a
     coaxial flow at the dynamic yield, atan(q/p) = 39.0 (measured 39.3-40.4 from 5 to 6 s, still settling;
-    38.9-39.3 from 7 to 8 s on these 96 x 24 cells, 37.6-38.6 on 144 x 36 and 39.5-39.7 on 192 x 48:
+    38.9-39.4 from 7 to 8 s on these 96 x 24 cells, 37.6-38.6 on 144 x 36 and 39.5-39.7 on 192 x 48:
     docs/piles.md, "The shipped set with a static yield"), and its grains have slowed to a few mm/s."""
     from hertzflow.analysis.hyperbolicity import stress_ratio
 
@@ -908,33 +908,37 @@ def test_heap_below_the_slumps_angle_keeps_its_flank(tmp_path):
 
 @pytest.mark.slow
 def test_heap_below_the_shipped_ballast_sets_angle_keeps_its_flank(tmp_path):
-    """On the faces of examples/repose_ballast_2d.toml (its angle of repose: 36 degrees), a 30 degree heap of
+    """On the faces of examples/repose_ballast_2d.toml (its angle of repose: 39 degrees), a 30 degree heap of
     the shipped ballast set keeps its flank within a degree for 5 s, and over the last second its surface
-    moves less than a cell (measured 30.0 degrees, 0.56 cell; the top settles from 0.200 to 0.189 m and the
-    grains creep at 0.6 mm/s: docs/piles.md)."""
+    moves less than a cell (measured 30.0-30.1 degrees, 0.08 cell; the top settles from 0.200 to 0.193 m and
+    the grains creep at 0.45 mm/s; with one yield strain 30.0 degrees, 0.56 cell, 0.189 m: docs/piles.md)."""
     flanks, moved = _heap_flanks_and_motion(30.0, 5.0, tmp_path, case="repose_ballast_2d")
     assert np.all(np.abs(flanks - 30.0) < 1.0), flanks
     assert moved < 1.0  # the last second
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured (2026-12-24): a 50 degree heap of the shipped set creeps through the "
-                   "slump's 36 degrees without stopping there: 42 at 15-22 s, 39.6 at 30 s, 33.9 at 45 s, 20-25 at 60-90 s "
-                   "(docs/piles.md, 'A ballast set that stops in the ballast range')")
+@pytest.mark.xfail(strict=True, reason="measured (2026-12-25): a 50 degree heap of the shipped set creeps through the "
+                   "slump's 39 degrees without stopping there: 45.7 at 15 s, 40.0-40.5 at 29-30 s, 39.2 at 35 s, 37.2 at "
+                   "45 s, 35.0-35.5 at 59-60 s, its grains at about 1 mm/s (docs/piles.md, 'The shipped set with a "
+                   "static yield'); with one yield strain it crept through 36 to 20-25 degrees")
 def test_heap_above_the_shipped_ballast_sets_angle_slumps_to_it(tmp_path):
     """A 50 degree heap of the shipped ballast set (examples/repose_ballast_2d.toml's faces) slumps within
-    30 s to the slump's angle: over its last second the flank is within 1.5 degrees of 36 and its surface
-    moves less than a cell (about 4 minutes here)."""
-    flanks, moved = _heap_flanks_and_motion(50.0, 30.0, tmp_path, last=1.0, case="repose_ballast_2d")
-    assert np.all(np.abs(flanks - 36.0) < 1.5), flanks
+    60 s to the slump's angle, the slope of a coaxial flow at the dynamic yield (atan(q/p) = 39.0 degrees,
+    about which the slump's flank lies at 37.6-39.7 over 7-8 s on three grids): over its last second the
+    flank is within 1.5 degrees of it and its surface moves less than a cell (about 15 minutes here)."""
+    flanks, moved = _heap_flanks_and_motion(50.0, 60.0, tmp_path, last=1.0, case="repose_ballast_2d")
+    assert np.all(np.abs(flanks - 39.0) < 1.5), flanks
     assert moved < 1.0  # the last second
 
 
 @pytest.mark.slow
 def test_shipped_ballast_set_keeps_its_flank_in_the_ballast_range_for_30_s(tmp_path):
     """examples/repose_ballast_2d.toml run on to 30 s: every flank of the last 20 s lies in 35-45 degrees
-    (measured 38.2-39.9 from 10 to 30 s; with one yield strain, as shipped on 2026-12-24, the flank crept
-    to 34.5-35.2 degrees at 12-28 s and 33.6 at 30 s: docs/piles.md; about 25 minutes here)."""
+    (measured 38.2-39.9 from 10 to 30 s; 36.5-38.9 in a run with ten snapshots a second instead of two,
+    which parts from this one after 8 s: the grid-scale slips make the late flank chaotic; with one yield
+    strain, as shipped on 2026-12-24, the flank crept to 34.5-35.2 degrees at 12-28 s and 33.6 at 30 s:
+    docs/piles.md, "The shipped set with a static yield"; about 25 minutes here)."""
     from conftest import EXAMPLES
     from hertzflow.simulation import run
 
