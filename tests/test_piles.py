@@ -938,7 +938,7 @@ def test_shipped_ballast_set_keeps_its_flank_in_the_ballast_range_for_30_s(tmp_p
     (measured 38.2-39.9 from 10 to 30 s; 36.5-38.9 in a run with ten snapshots a second instead of two,
     which parts from this one after 8 s: the grid-scale slips make the late flank chaotic; with one yield
     strain, as shipped on 2026-12-24, the flank crept to 34.5-35.2 degrees at 12-28 s and 33.6 at 30 s:
-    docs/piles.md, "The shipped set with a static yield"; about 25 minutes here)."""
+    docs/piles.md, "The shipped set with a static yield"; about 10 minutes here)."""
     from conftest import EXAMPLES
     from hertzflow.simulation import run
 
