@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hertzflow.analysis import convergence
+from hertzflow.analysis import convergence, repose
 from hertzflow.analysis.heap import grid_scale, involution as heap_involution, stress_state as heap_stress_state
 from hertzflow.simulation import run
 
@@ -584,8 +584,6 @@ def collapse_first_order(path, runs=None):
     already computed."""
     import matplotlib.pyplot as plt
 
-    from hertzflow.analysis import repose
-
     case = ROOT / "examples" / "column_collapse_ballast_2d.toml"
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
     print("| faces, grid | flank 2-3 s: min-max [deg] | flank at 3 / 5 / 10 s [deg] | height at 3 / 10 s [m] "
@@ -609,7 +607,7 @@ def collapse_first_order(path, runs=None):
             return value(int(np.argmin(np.abs(t - x)))) if x <= t[-1] + 1e-9 else "-"
 
         def rms(k):
-            return f"{1e3 * _grains_rms_speed(ds, k, level):.1f}"
+            return f"{1e3 * repose.grains_rms_speed(ds, level, k):.1f}"
 
         print(f"| {label} | {late.min():.1f}-{late.max():.1f} | "
               + " / ".join(at(x, lambda k: f"{angle[k]:.1f}") for x in (3, 5, 10)) + " | "
@@ -669,7 +667,6 @@ def slump(path, runs=None):
     2 cores).  ``runs``: the datasets by the labels of ``SLUMP_GRIDS``, if already computed."""
     import matplotlib.pyplot as plt
 
-    from hertzflow.analysis import repose
     from hertzflow.analysis.hyperbolicity import stress_ratio_peak
     from hertzflow.simulation import Simulation
 
@@ -696,7 +693,7 @@ def slump(path, runs=None):
 
         print(f"| {label} | " + " / ".join(at(x, lambda k: f"{angle[k]:.1f}") for x in (1, 2, 4, 6, 10))
               + f" | {h.max():.3f} | {r[h > 0.5 * cell].max():.3f} | {mass[k3]:.3f} / {mass[-1]:.3f} "
-              f"| {mom[k3]:.2f} / {mom[-1]:.2f} | {1e3 * _grains_rms_speed(ds, len(t) - 1, level):.1f} |")
+              f"| {mom[k3]:.2f} / {mom[-1]:.2f} | {1e3 * repose.grains_rms_speed(ds, level, len(t) - 1):.1f} |")
         ax[0].plot(t, angle, "-", label=label)
         ax[1].plot(t[1:], mass[1:], "-", label=label)
         flanks[label] = repose.flank_stress(ds, level, [(cell, 3 * cell), (3 * cell, 6 * cell), (6 * cell, 12 * cell)],
@@ -738,7 +735,6 @@ def slump_dilatancy(path, runs=None, end=4.0, shown="psi 15, zeta_max 0.5"):
     slump"; about 10 minutes on 2 cores).  ``runs``: the datasets by variant name, if already computed."""
     import matplotlib.pyplot as plt
 
-    from hertzflow.analysis import repose
     from hertzflow.analysis.hyperbolicity import stress_ratio_peak
     from hertzflow.simulation import Simulation
     from hertzflow.studies import piles
@@ -768,7 +764,7 @@ def slump_dilatancy(path, runs=None, end=4.0, shown="psi 15, zeta_max 0.5"):
         tail = angle[t >= t[-1] - 1.0 - 1e-9]
         print(f"| {name} | {np.nanmin(tail):.1f}-{np.nanmax(tail):.1f} | {fs.lateral_ratio[0]:.2f} / "
               f"{fs.lateral_ratio[1]:.2f} | {fs.shear_ratio[0]:.3f} / {fs.shear_ratio[1]:.3f} | {z.mean():.3f} / "
-              f"{z.max():.3f} | {1e3 * _grains_rms_speed(ds, -1, level):.1f} |")
+              f"{z.max():.3f} | {1e3 * repose.grains_rms_speed(ds, level, -1):.1f} |")
         ax[0].plot(t, angle, "-", label=name)
         ax[1].plot(fs.lateral_ratio, [4.5, 9.0], "o-", label=name)
         if name == shown:
@@ -851,7 +847,7 @@ def repose_ballast(path, runs=None):
         t = ds.time.values
         level = 0.5 * float(ds.attrs["critical_volume_fraction"])
         angle = _flank_angles(ds, level)
-        speed = np.array([_grains_rms_speed(ds, k, level) for k in range(len(t))])
+        speed = np.array([repose.grains_rms_speed(ds, level, k) for k in range(len(t))])
         tail = angle[t >= t[-1] - 1.0 - 1e-9]
         eq = Simulation.from_case(_example(case), over).eq
         ratio = float(np.asarray(stress_ratio(eq.material, 0.62, np.array([eq.yield_strain]), 2)[0])[0])
@@ -887,8 +883,6 @@ def static_yield(path, runs=None):
     kinetic energy left (all cells, and the grains in contact) against time, and the table of docs/piles.md,
     "A static and a dynamic yield" (about an hour on 2 cores).  ``runs``: the datasets by label, if computed."""
     import matplotlib.pyplot as plt
-
-    from hertzflow.analysis import repose
 
     fig, ax = plt.subplots(1, 2, figsize=(12, 4))
     print("| variant | cells, to [s] | flank over the last second [deg] | kinetic energy left at the end: all, "
@@ -929,8 +923,6 @@ def shipped_set_grids(path, runs=None):
     static yield" (about 2 hours on 2 cores).  ``runs``: the datasets by label, if already computed."""
     import matplotlib.pyplot as plt
 
-    from hertzflow.analysis import repose
-
     fig, ax = plt.subplots(1, 2, figsize=(12, 4))
     print("| grid | to [s] | flank over 4-5, 7-8, 11-12, 20-30 s [deg] | top at the end [m] | grains' rms speed at "
           "the end [mm/s] | kinetic energy left at the end: all, deposit, grains in contact |")
@@ -945,7 +937,7 @@ def shipped_set_grids(path, runs=None):
             spans.append(f"{np.nanmin(x):.1f}-{np.nanmax(x):.1f}" if t[-1] >= b - 1e-9 else "-")
         _, h = repose.deposit(ds, 1, [0.0], level, time=-1)
         last = left[-1]
-        speed = 1e3 * _grains_rms_speed(ds, -1, level)
+        speed = 1e3 * repose.grains_rms_speed(ds, level, -1)
         print(f"| {label} | {end:g} | {', '.join(spans)} | {h.max():.3f} | {speed:.1f} | "
               f"{last['kinetic_energy_last_relative']:.1e}, {last['kinetic_energy_last_deposit_relative']:.1e}, "
               f"{last['kinetic_energy_last_contact_relative']:.1e} |")
@@ -982,8 +974,6 @@ def collapse_shipped_set(path, runs=None):
     "The shipped set on the tall collapse"; about 40 minutes on 2 cores).  ``runs``: the datasets by the
     labels of ``COLLAPSE_SHIPPED_GRIDS``, if already computed."""
     import matplotlib.pyplot as plt
-
-    from hertzflow.analysis import repose
 
     case = shipped_set_on_the_column()
     fig, ax = plt.subplots(1, 2, figsize=(12, 4))
@@ -1034,7 +1024,7 @@ def heaps_on_slump_faces(path, runs=None, slump_angle=None):
         t = ds.time.values
         level = 0.5 * float(ds.attrs["critical_volume_fraction"])
         flank = _flank_angles(ds, level)
-        rms = [1e3 * _grains_rms_speed(ds, k, level) for k in range(len(t))]
+        rms = [1e3 * repose.grains_rms_speed(ds, level, k) for k in range(len(t))]
         ax[0].plot(t, flank, "-", label=f"{angle:.0f} degree heap")
         ax[1].semilogy(t[1:], rms[1:], "-", label=f"{angle:.0f} degree heap")
     ax[0].axhline(slump_angle, color="k", ls=":", label=f"the slump's final flank ({slump_angle:.1f} deg)")
@@ -1061,17 +1051,8 @@ def _grid_run(case, runs, label, cells, end):
 
 def _flank_angles(ds, level):
     """The fitted flank angle [deg] of every snapshot of a 2D deposit (pile axis at x = 0, surface at ``level``)."""
-    from hertzflow.analysis import repose
-
     return np.array([repose.angle_of_repose(*repose.deposit(ds, 1, [0.0], level, time=k)).angle
                      for k in range(len(ds.time))])
-
-
-def _grains_rms_speed(ds, k, level):
-    """rms speed [m/s] of snapshot ``k`` over the cells holding grains (``alpha > level``), not the dust."""
-    s = ds.isel(time=k)
-    grains = s.volume_fraction.values > level
-    return float(np.sqrt(np.mean((s.velocity_x.values ** 2 + s.velocity_y.values ** 2)[grains])))
 
 
 def _save_with_flank_panel(fig, ax, path, legend):
@@ -1130,8 +1111,6 @@ def heaps_first_order(path, runs=None):
     by label, if already computed."""
     import matplotlib.pyplot as plt
 
-    from hertzflow.analysis import repose
-
     case, variant = _heap_ramp_case()
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
     print("| heap | flank at 0 / 1 / 4 / end [deg] | end [s] | apex drop [m] | surface moved over the last "
@@ -1148,7 +1127,7 @@ def heaps_first_order(path, runs=None):
         dy = float(ds.y[1] - ds.y[0])
         prof = [repose.deposit(ds, 1, [0.0], level, time=k) for k in range(len(t))]
         flank = np.array([repose.angle_of_repose(r, h).angle for r, h in prof])
-        speed = [_grains_rms_speed(ds, k, level) for k in range(len(t))]
+        speed = [repose.grains_rms_speed(ds, level, k) for k in range(len(t))]
         last = int(np.argmin(np.abs(t - (t[-1] - 1.0))))
         moved = np.max(np.abs(prof[-1][1] - prof[last][1])) / dy
         at = [flank[int(np.argmin(np.abs(t - x)))] for x in (0.0, 1.0, 4.0)] + [flank[-1]]
@@ -1221,8 +1200,6 @@ def heap_constrained(times=(0.5, 1.0, 1.5, 2.0), variants=None):
     gravity-ramp heap (``HEAP_RAMP_VARIANT``, drag on, 48 x 16, to 2 s) with and without
     ``numerics.distortion = "constrained"`` (about 1 minute on 2 cores); ``variants``: label ->
     overrides (default ``HEAP_CONSTRAINED_VARIANTS``), one column entry each, in order."""
-    from hertzflow.analysis import repose
-
     case, variant = _heap_ramp_case()
     variants = HEAP_CONSTRAINED_VARIANTS if variants is None else variants
     runs = {label: run(case, variant + extra + ["time.end=2.0", "time.outputs=20"]) for label, extra in variants.items()}

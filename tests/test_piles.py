@@ -710,10 +710,7 @@ def test_shipped_ballast_set_gives_a_flank_of_35_to_45_degrees(repose_ballast):
     sim = Simulation.from_case("examples/repose_ballast_2d.toml")
     ratio = float(np.asarray(stress_ratio(sim.eq.material, 0.62, np.array([sim.eq.yield_strain]), 2)[0])[0])
     assert np.all(np.abs(flanks - np.degrees(np.arctan(ratio))) < 2.0), (flanks, ratio)
-    level = 0.5 * float(ds.attrs["critical_volume_fraction"])
-    last = ds.isel(time=-1)
-    grains = last.volume_fraction.values > level
-    assert np.sqrt(np.mean((last.velocity_x.values ** 2 + last.velocity_y.values ** 2)[grains])) < 3e-3
+    assert repose.grains_rms_speed(ds, 0.5 * float(ds.attrs["critical_volume_fraction"])) < 3e-3
 
 
 @pytest.mark.slow
@@ -799,13 +796,8 @@ def test_shipped_ballast_set_on_the_tall_collapse_gives_a_ballast_flank(ballast_
     assert top[0] <= h.max() <= top[1], h.max()
     flanks = _late_flanks(ds, 3.0)
     assert np.all((flanks >= 35.0) & (flanks <= 45.0)), flanks
-
-    def grains_speed(k):
-        s = ds.isel(time=k)
-        grains = s.volume_fraction.values > 0.3
-        return np.sqrt(np.mean((s.velocity_x.values ** 2 + s.velocity_y.values ** 2)[grains]))
-
-    assert grains_speed(-1) < min(1e-2, grains_speed(-11)), (grains_speed(-11), grains_speed(-1))
+    before, after = repose.grains_rms_speed(ds, 0.3, -11), repose.grains_rms_speed(ds, 0.3)
+    assert after < min(1e-2, before), (before, after)
 
 
 def test_mohr_coulomb_slope_is_the_mohr_circle_through_the_slope_plane():

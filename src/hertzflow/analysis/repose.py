@@ -119,6 +119,15 @@ def flank_angles(ds, after=-np.inf) -> np.ndarray:
                      for k in np.flatnonzero(ds.time.values >= after)])
 
 
+def grains_rms_speed(ds, level, time=-1) -> float:
+    """rms speed [m/s] of snapshot ``time`` over the cells holding grains (volume fraction above ``level``,
+    the free surface's ``alpha_c0 / 2``), not the dust above them."""
+    snap = ds.isel(time=time)
+    grains = snap["volume_fraction"].values > level
+    speed2 = sum(snap[v].values ** 2 for v in ("velocity_x", "velocity_y", "velocity_z") if v in snap)
+    return float(np.sqrt(np.mean(speed2[grains])))
+
+
 def kinetic_energy_left(ds, level, cell_volume, time=-1) -> dict:
     """Where the kinetic energy of snapshot ``time`` is: ``kinetic_energy_last`` in all cells and
     ``kinetic_energy_last_deposit`` in the cells of the deposit (volume fraction at least ``level``,
