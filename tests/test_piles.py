@@ -672,7 +672,8 @@ def repose_ballast(tmp_path_factory):
 
 def _dynamic_yield_set(loose_flux):
     """The shipped ballast set without its static yield, with ``loose_flux`` between loose cells: the set
-    as shipped on 2026-12-24 (``"acoustic"``), one yield strain for grains at rest and flowing."""
+    as shipped on 2026-12-24 (``"acoustic"``), one yield strain for grains at rest and flowing;
+    docs/make_figures.dynamic_yield_set builds the same case."""
     from conftest import EXAMPLES
 
     case = tomllib.loads((EXAMPLES / "repose_ballast_2d.toml").read_text())
@@ -918,7 +919,7 @@ def test_heap_above_the_shipped_ballast_sets_angle_slumps_to_it(tmp_path):
     """A 50 degree heap of the shipped ballast set (examples/repose_ballast_2d.toml's faces) slumps within
     60 s to the slump's angle, the slope of a coaxial flow at the dynamic yield (atan(q/p) = 39.0 degrees,
     about which the slump's flank lies at 37.6-39.7 over 7-8 s on three grids): over its last second the
-    flank is within 1.5 degrees of it and its surface moves less than a cell (about 15 minutes here)."""
+    flank is within 1.5 degrees of it and its surface moves less than a cell (about 20 minutes here)."""
     flanks, moved = _heap_flanks_and_motion(50.0, 60.0, tmp_path, last=1.0, case="repose_ballast_2d")
     assert np.all(np.abs(flanks - 39.0) < 1.5), flanks
     assert moved < 1.0  # the last second
