@@ -305,6 +305,12 @@ def test_preparation_keys_are_validated():
         Simulation.from_case("examples/shear_band_2d.toml", ["relaxation.loose_friction=0.5"])
     with pytest.raises(CaseError, match="relaxation.loose_friction = -1"):
         Simulation.from_case("examples/pile_stability_2d.toml", ["relaxation.loose_friction=-1"])
+    with pytest.raises(CaseError, match="relaxation.loose_load = 'column': the load of the loose grains' friction, needs "
+                       "relaxation.loose_friction > 0"):
+        Simulation.from_case("examples/repose_ballast_2d.toml", ["relaxation.loose_load='column'",
+                                                                 "relaxation.loose_friction=0"])
+    with pytest.raises(CaseError, match="relaxation.loose_load"):
+        Simulation.from_case("examples/pile_stability_2d.toml", ["relaxation.loose_load='stack'"])
     with pytest.raises(CaseError, match="relaxation.loose_support = true: needs material.model = 'granular' and gravity"):
         Simulation.from_case("examples/shear_band_2d.toml", ["relaxation.loose_support=true"])
 
@@ -485,6 +491,33 @@ def test_loose_friction_is_coulomb_and_conserves_momentum():
     u = out[1, 0] / out[0, 0]
     np.testing.assert_allclose(u[1], u[0], rtol=1e-12)
     np.testing.assert_allclose(out[1, 0].sum(), np.asarray(q)[1, 0].sum(), rtol=1e-12)
+
+
+def test_loose_friction_of_a_stack_carries_the_weight_above():
+    """``relaxation.loose_load = "column"``: the friction of a loose cell on the cell below takes the weight of
+    the unbroken run of loose cells from it upwards, not only its own (the same column as the test above:
+    Coulomb impulses ``mu W g dt``, ``W`` the run's mass per unit volume; momentum conserved).  The run ends
+    at a cell in contact or an empty one; a run standing on a dilute cell (below ``alpha_c0/2``) feels no
+    friction, as before."""
+    import dataclasses
+
+    from hertzflow.numerics.step import loose_friction
+
+    mu, dt = 0.5, 1e-3
+    alphas = [0.62, 0.62, 0.5, 0.5, 0.1, 0.05, 0.0, 0.3]
+    eq, scheme, q = _friction_column(mu, False, alphas, [0.0, 0.0, 1.0, 0.5, 2.0, 3.0, 0.0, 1.0])
+    out = np.asarray(loose_friction(dataclasses.replace(scheme, friction_column=True), eq, q, dt))
+    q = np.asarray(q)
+    rho = q[0, 0]
+    w = np.array([0.0, 0.0, rho[2:6].sum(), rho[3:6].sum(), rho[4:6].sum(), rho[5], 0.0, rho[7]])
+    f = mu * 9.81 * dt * w
+    dm = out[1, 0] - q[1, 0]
+    # 2 slides forward on 1 carrying 3-5, 3 lags behind 2, 4 slides on 3; 5 is on a dilute cell (free),
+    # 6 is empty and 7 rests on it (free)
+    np.testing.assert_allclose(dm, [0.0, f[2], -f[2] - f[3], f[3] + f[4], -f[4], 0.0, 0.0, 0.0], rtol=1e-12,
+                               atol=1e-15)
+    np.testing.assert_allclose(dm.sum(), 0.0, atol=1e-12 * np.abs(q[1]).sum())
+    assert f[2] > 2 * mu * 9.81 * dt * rho[2]  # more than its own weight's friction
 
 
 def test_loose_support_stops_the_approach_and_conserves_momentum():

@@ -110,7 +110,7 @@ def _friction(cfg: C.CaseConfig) -> dict:
     side = -1 if g[a] < 0 else 1
     face = getattr(cfg.boundary, f"{'xyz'[a]}_{'lower' if side < 0 else 'upper'}")
     return dict(loose_friction=mu, loose_support=support, friction_axis=a, friction_side=side,
-                friction_floor=face.type == "noslip")
+                friction_floor=face.type == "noslip", friction_column=cfg.relaxation.loose_load == "column")
 
 
 #: strips where they were measured to pay (docs/performance.md, "Strips, per model" and "Sub-strips per

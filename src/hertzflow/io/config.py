@@ -283,6 +283,11 @@ class RelaxationConfig(_Strict):
         "held: their approach velocity is stopped and its momentum handed to the cell below (unilateral contact, "
         "momentum conserved), so that partly filled surface cells rest instead of raining into the grains"
     )
+    loose_load: Literal["own", "column"] = Field(
+        "own", description="normal load of relaxation.loose_friction on a loose cell's contact with the cell below: "
+        "'own': its own weight; 'column': the weight of the unbroken run of loose cells from it upwards (a stack of "
+        "loose surface cells rests on its lowest cell, whose contact then carries the whole stack's friction)"
+    )
 
 
 class PreparationConfig(_Strict):
@@ -718,6 +723,9 @@ class CaseConfig(_Strict):
         if r.loose_friction > 0 and not (isinstance(self.material, GranularMaterialConfig) and any(self.physics.gravity)):
             raise ValueError(f"relaxation.loose_friction = {r.loose_friction}: needs material.model = 'granular' "
                              "and gravity")
+        if r.loose_load != "own" and r.loose_friction <= 0:
+            raise ValueError(f"relaxation.loose_load = '{r.loose_load}': the load of the loose grains' friction, needs "
+                             "relaxation.loose_friction > 0")
         if r.loose_support and not (isinstance(self.material, GranularMaterialConfig) and any(self.physics.gravity)):
             raise ValueError("relaxation.loose_support = true: needs material.model = 'granular' and gravity")
         if (r.model != "none" or r.loose_grains) and not isinstance(self.material, GranularMaterialConfig):

@@ -70,6 +70,8 @@ class Scheme:
     friction_axis: int = static(0)
     friction_side: int = static(-1)
     friction_floor: bool = static(False)
+    #: the friction's normal load is the weight of the run of loose cells above too (``relaxation.loose_load``)
+    friction_column: bool = static(False)
     #: parabolic cleaning of curl A (granular model, ``numerics.curl_cleaning``): the diffusion number
     #: ``nu dt / h^2`` of ``dA_i/dt = -nu curl curl A_i`` per step, ``h`` the smallest cell size (0: off)
     curl_cleaning: float = 0.0
@@ -677,12 +679,32 @@ def loose_friction(scheme, eq, q, dt):
     # the support changed only the momentum along gravity: the tangential velocities are those of q
     du = [q[1 + b] / safe - jnp.where(has, qb[1 + b] / safe_b, 0.0) for b in tang]
     speed = jnp.sqrt(sum(x * x for x in du))
-    impulse = jnp.minimum(scheme.loose_friction * rho * jnp.abs(eq.gravity[a]) * dt, speed * reduced)
+    load = _loose_column(rho * loose, loose, a, side) if scheme.friction_column else rho
+    impulse = jnp.minimum(scheme.loose_friction * load * jnp.abs(eq.gravity[a]) * dt, speed * reduced)
     per = jnp.where(on & (speed > 0.0), impulse / jnp.where(speed > 0.0, speed, 1.0), 0.0)
     for b, x in zip(tang, du):
         p = per * x  # taken from the loose cell, given to the cell below (what the cell above gives)
         out = out.at[1 + b].add(_neighbour(p, a, -side) - p)
     return out
+
+
+def _loose_column(m, loose, axis, side):
+    """Per cell, the sum of ``m`` over the unbroken run of ``loose`` cells from it upwards (against gravity,
+    which points to ``side`` along ``axis``); zero where the cell is not loose.  The weight per unit volume
+    that a stack of loose cells puts on the contact of each of them with the cell below
+    (``relaxation.loose_load = "column"``)."""
+    if side > 0:  # make "up" the increasing index
+        m, loose = jnp.flip(m, axis), jnp.flip(loose, axis)
+    n = m.shape[axis]
+    above = jnp.flip(jnp.cumsum(jnp.flip(m, axis), axis=axis), axis)  # sum over k >= i
+    above = jnp.concatenate([above, jnp.zeros_like(jax.lax.slice_in_dim(above, 0, 1, axis=axis))], axis=axis)
+    shape = [1] * m.ndim
+    shape[axis] = n
+    index = jnp.broadcast_to(jnp.arange(n).reshape(shape), m.shape)
+    stop = jax.lax.cummin(jnp.where(loose, n, index), axis=axis, reverse=True)  # the first cell k >= i not loose
+    run = jax.lax.slice_in_dim(above, 0, n, axis=axis) - jnp.take_along_axis(above, stop, axis=axis)
+    out = jnp.where(loose, run, 0.0)
+    return jnp.flip(out, axis) if side > 0 else out
 
 
 def _neighbour(x, axis, side):
