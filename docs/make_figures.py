@@ -64,6 +64,8 @@ def main():
     repose_ballast(FIG / "repose_ballast.png")
     static_yield(FIG / "static_yield.png")
     shipped_set_grids(FIG / "shipped_set_grids.png")
+    loose_surface(FIG / "loose_surface.png")
+    deposit_under_drag(FIG / "deposit_under_drag.png")
     collapse_shipped_set(FIG / "collapse_shipped_set.png")
     heaps_on_slump_faces(FIG / "heaps_on_slump_faces.png")
     heaps_first_order(FIG / "heaps_first_order.png")
@@ -950,6 +952,138 @@ def shipped_set_grids(path, runs=None):
     ax[1].axhline(1e-6, color="k", lw=0.8)
     _flank_figure(fig, ax, path, "flank angle [deg]", "kinetic energy left / peak (dotted: grains in contact)",
                   "slump of the shipped ballast set (static yield 0.06, kinetic flux) on three grids", 8)
+
+
+#: the shipped set's slump with the loose surface cells' closures varied (docs/piles.md, "The loose surface
+#: rows: memory and load"): label -> (overrides, end [s])
+LOOSE_SURFACE_VARIANTS = {
+    "as shipped": ([], 8.0),
+    "loose_time 0.07 s": (["relaxation.loose_time=0.07"], 8.0),
+    "loose_time 1 s": (["relaxation.loose_time=1.0"], 8.0),
+    "loose_time 10 s": (["relaxation.loose_time=10.0"], 8.0),
+    "loose_load column": (['relaxation.loose_load="column"'], 16.0),
+}
+
+
+def kinetic_energy_budget(ds, time=-1):
+    """Where a deposit snapshot's kinetic energy is, as fractions of it: grains in contact, and loose cells
+    (out of contact) with volume fraction above 0.3, between 1e-3 and 0.3, and below 1e-3 (dust)."""
+    s = ds.isel(time=time)
+    a, rho = s.volume_fraction.values, s.density.values
+    ke = 0.5 * rho * sum(s[f"velocity_{c}"].values ** 2 for c in "xyz"[:a.ndim])
+    contact = a > s.contact_threshold.values
+    total = ke.sum()
+    parts = {"contact": contact, "loose above 0.3": ~contact & (a > 0.3),
+             "loose 1e-3 to 0.3": ~contact & (a <= 0.3) & (a > 1e-3), "dust below 1e-3": ~contact & (a <= 1e-3)}
+    return {k: float(ke[m].sum() / total) for k, m in parts.items()}
+
+
+def loose_surface(path, runs=None):
+    """The shipped set's slump with the loose grains' memory (``relaxation.loose_time``) and the load of their
+    friction (``relaxation.loose_load``) varied (``LOOSE_SURFACE_VARIANTS``; 96 x 24): flank angle and kinetic
+    energy left against time, the table of docs/piles.md, "The loose surface rows: memory and load", and where
+    the kinetic energy is at 8 s (about 40 minutes on 2 cores).  ``runs``: the datasets by label, if computed."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4))
+    print("| variant | to [s] | flank over 4-5, 7-8 s, the last second [deg] | kinetic energy left at 8 s: all, "
+          "deposit, grains in contact | at the end | share of the kinetic energy at 8 s: in contact, loose "
+          "above 0.3, 1e-3 to 0.3, below 1e-3 |")
+    print("|---|---|---|---|---|---|")
+    for i, (label, (over, end)) in enumerate(LOOSE_SURFACE_VARIANTS.items()):
+        ds, t, level, angle = _variant_run(over, runs, label, end)
+        cell = float(ds.x[1] - ds.x[0]) * float(ds.y[1] - ds.y[0])
+        left = [repose.kinetic_energy_left(ds, level, cell, time=k) for k in range(len(t))]
+        spans = [angle[(t >= a - 1e-9) & (t <= b + 1e-9)] for a, b in ((4, 5), (7, 8), (t[-1] - 1, t[-1]))]
+        k8 = int(np.argmin(np.abs(t - 8.0)))
+        share = kinetic_energy_budget(ds, k8)
+        fmt = lambda x: (f"{x['kinetic_energy_last_relative']:.1e}, {x['kinetic_energy_last_deposit_relative']:.1e}, "  # noqa: E731
+                         f"{x['kinetic_energy_last_contact_relative']:.1e}")
+        print(f"| {label} | {end:g} | {', '.join(f'{np.nanmin(x):.1f}-{np.nanmax(x):.1f}' for x in spans)} | "
+              f"{fmt(left[k8])} | {fmt(left[-1]) if k8 < len(t) - 1 else '-'} | "
+              f"{', '.join(f'{v:.2f}' for v in share.values())} |")
+        colour = f"C{i}"
+        ax[0].plot(t, angle, "-", color=colour, label=label)
+        ax[1].semilogy(t[1:], [x["kinetic_energy_last_relative"] for x in left[1:]], "-", color=colour, lw=0.8)
+        ax[1].semilogy(t[1:], [x["kinetic_energy_last_contact_relative"] for x in left[1:]], ":", color=colour, lw=0.8)
+    ax[0].set_ylim(25, 50)
+    ax[1].axhline(1e-6, color="k", lw=0.8)
+    _flank_figure(fig, ax, path, "flank angle [deg]", "kinetic energy left / peak (dotted: grains in contact)",
+                  "shipped set's slump (96 x 24): memory of loose grains and the load of their friction", 8)
+
+
+def _variant_run(over, runs, label, end):
+    """``examples/repose_ballast_2d.toml`` with ``over`` to ``end`` (10 snapshots a second), or ``runs[label]``;
+    with its times, free-surface level and flank angles."""
+    ds = runs[label] if runs is not None else run(ROOT / "examples" / "repose_ballast_2d.toml",
+                                                  over + [f"time.end={end}", f"time.outputs={int(10 * end)}"])
+    level = 0.5 * float(ds.attrs["critical_volume_fraction"])
+    return ds, ds.time.values, level, _flank_angles(ds, level)
+
+
+#: momentum drag times [s] of ``deposit_under_drag`` (0: none), applied for ``DRAG_UNTIL`` s
+DRAG_TIMES = (0.0, 0.05, 0.005)
+DRAG_UNTIL, DRAG_END = 2.0, 4.0
+
+
+def deposit_under_drag(path, start=None, runs=None):
+    """Is the shipped set's deposit a static state of the scheme?  Its slump's state at 8 s (the checkpoint of a
+    run to 8 s written in ``start``, else computed) continued for ``DRAG_END`` s, with a momentum drag of decay
+    time ``DRAG_TIMES`` (``[preparation]``) for the first ``DRAG_UNTIL`` s: the rms and largest speed of the
+    grains in contact and the flank against time (docs/piles.md, "The loose surface rows: memory and load";
+    about 25 minutes on 2 cores).  ``runs``: the continued datasets by drag time, if computed."""
+    import jax.numpy as jnp
+    import matplotlib.pyplot as plt
+
+    from hertzflow.simulation import Simulation
+
+    case = ROOT / "examples" / "repose_ballast_2d.toml"
+    with tempfile.TemporaryDirectory() as tmp:
+        if runs is None:
+            if start is None:
+                start = Path(tmp) / "slump"
+                run(case, ["time.end=8", "time.outputs=80"], output=start)
+            q8 = np.load(Path(start) / "repose_ballast_2d.checkpoint.npz")["q"]
+            runs = {}
+            for tau in DRAG_TIMES:
+                over = [f"preparation.damping_time={tau}", f"preparation.until={DRAG_UNTIL if tau else 0.0}",
+                        f"time.end={DRAG_END}", f"time.outputs={int(10 * DRAG_END)}", "time.stop_kinetic_energy=1e-30"]
+                sim = Simulation.from_case(case, over)
+                sim.initial_state = lambda: jnp.asarray(q8)
+                runs[tau] = sim.run()
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4))
+    print("| drag decay time [s] | grains in contact: rms speed over 0-2 s, 2-4 s [mm/s] | largest speed over 0-2 s, "
+          "2-4 s [mm/s] | flank at 0, 2, 4 s [deg] |")
+    print("|---|---|---|---|")
+    for i, (tau, ds) in enumerate(runs.items()):
+        t = ds.time.values
+        rms, top = [], []
+        for k in range(len(t)):
+            s = ds.isel(time=k)
+            c = s.volume_fraction.values > s.contact_threshold.values
+            speed = np.hypot(s.velocity_x.values, s.velocity_y.values)[c]
+            rms.append(np.sqrt(np.average(speed ** 2, weights=s.density.values[c])))
+            top.append(speed.max())
+        rms, top = 1e3 * np.array(rms), 1e3 * np.array(top)
+        angle = _flank_angles(ds, 0.5 * float(ds.attrs["critical_volume_fraction"]))
+        early, late = t <= DRAG_UNTIL + 1e-9, t > DRAG_UNTIL + 1e-9
+        at = [angle[int(np.argmin(np.abs(t - x)))] for x in (0.0, DRAG_UNTIL, DRAG_END)]
+        print(f"| {tau:g} | {np.sqrt(np.mean(rms[early] ** 2)):.2f}, {np.sqrt(np.mean(rms[late] ** 2)):.2f} | "
+              f"{top[early].max():.1f}, {top[late].max():.1f} | {', '.join(f'{x:.1f}' for x in at)} |")
+        label = f"drag {tau:g} s to {DRAG_UNTIL:g} s" if tau else "no drag"
+        ax[0].semilogy(t, rms, "-", color=f"C{i}", label=label)
+        ax[0].semilogy(t, top, ":", color=f"C{i}", lw=0.8)
+        ax[1].plot(t, angle, "-", color=f"C{i}", label=label)
+    ax[0].axvline(DRAG_UNTIL, color="k", lw=0.8)
+    ax[0].set_ylabel("speed of the grains in contact [mm/s] (dotted: largest)")
+    ax[0].set_xlabel("time after 8 s of slump [s]")
+    ax[0].legend(fontsize=8)
+    ax[1].set_xlabel("time after 8 s of slump [s]")
+    ax[1].set_ylabel("flank angle [deg]")
+    ax[1].set_title("shipped set's deposit from 8 s, with and without a momentum drag", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
 
 
 COLLAPSE_SHIPPED_GRIDS = {"48 x 20": ("48,20", 6.0), "96 x 40": ("96,40", 8.0), "192 x 80": ("192,80", 5.0)}
