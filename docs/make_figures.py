@@ -1051,6 +1051,7 @@ def deposit_under_drag(path, start=None, runs=None):
                 sim = Simulation.from_case(case, over)
                 sim.initial_state = lambda: jnp.asarray(q8)
                 runs[tau] = sim.run()
+            deposit_from_rest(q8)
     fig, ax = plt.subplots(1, 2, figsize=(12, 4))
     print("| drag decay time [s] | grains in contact: rms speed over 0-2 s, 2-4 s [mm/s] | largest speed over 0-2 s, "
           "2-4 s [mm/s] | flank at 0, 2, 4 s [deg] |")
@@ -1084,6 +1085,43 @@ def deposit_under_drag(path, start=None, runs=None):
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
+
+
+def deposit_from_rest(q8, end=1e-3):
+    """The shipped slump's state ``q8`` with its velocities set to zero, run for ``end`` s: the acceleration
+    over g of the cells in contact next to a loose cell and of the other cells in contact (median, 90th
+    percentile, largest), printed (docs/piles.md, "The loose surface rows: memory and load")."""
+    import jax.numpy as jnp
+
+    from hertzflow.simulation import Simulation
+
+    q = np.array(q8)
+    q[1:3] = 0.0
+    sim = Simulation.from_case(ROOT / "examples" / "repose_ballast_2d.toml",
+                               [f"time.end={end}", "time.outputs=1", "time.stop_kinetic_energy=1e-30"])
+    sim.initial_state = lambda: jnp.asarray(q)
+    s = sim.run().isel(time=-1)
+    a = s.volume_fraction.values
+    contact = a > s.contact_threshold.values
+    loose = ~contact & (a > 1e-8)
+    beside = np.zeros_like(contact)
+    for axis in (0, 1):
+        for shift in (-1, 1):
+            beside |= np.roll(loose, shift, axis=axis) & ~_wrapped(a.shape, axis, shift)
+    surface = contact & beside
+    acc = np.hypot(s.velocity_x.values, s.velocity_y.values) / end / 9.81
+    for label, m in (("next to a loose cell", surface), ("other", contact & ~surface)):
+        print(f"from rest, {end:g} s ({s.attrs['steps']} steps): cells in contact {label} ({m.sum()}): |a|/g median "
+              f"{np.median(acc[m]):.3f}, 90 % {np.percentile(acc[m], 90):.3f}, largest {acc[m].max():.3f}")
+
+
+def _wrapped(shape, axis, shift):
+    """The cells that ``np.roll(x, shift, axis)`` fills from the other end of the grid."""
+    out = np.zeros(shape, bool)
+    index = [slice(None)] * len(shape)
+    index[axis] = 0 if shift > 0 else -1
+    out[tuple(index)] = True
+    return out
 
 
 COLLAPSE_SHIPPED_GRIDS = {"48 x 20": ("48,20", 6.0), "96 x 40": ("96,40", 8.0), "192 x 80": ("192,80", 5.0)}
