@@ -974,6 +974,36 @@ def test_shipped_ballast_set_keeps_its_flank_in_the_ballast_range_for_30_s(tmp_p
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="measured (2026-12-25): continued from 8 s under a momentum drag of 5 ms decay "
+                   "time, the shipped set's grains in contact keep an rms speed of 0.64 mm/s over 2 s (0.79 without "
+                   "the drag), up to 10 mm/s, 79 % of their kinetic energy in the 43 of 472 cells in contact next to "
+                   "a loose cell: the scheme drives its free-surface cells, and the deposit is not a static state of it "
+                   "(docs/piles.md, 'The loose surface rows: memory and load')")
+def test_shipped_deposit_comes_to_rest_under_a_momentum_drag(tmp_path):
+    """The shipped set's slump (examples/repose_ballast_2d.toml) at 8 s, continued for 1 s under a momentum drag
+    of 5 ms decay time (``[preparation]``, 200 decay times): if the deposit were a static state of the scheme and
+    only inertia were left, the grains in contact would stop, rms speed under 0.01 mm/s over the last half
+    second (about 8 minutes here)."""
+    from conftest import EXAMPLES
+
+    case = EXAMPLES / "repose_ballast_2d.toml"
+    run_case = Simulation.from_case(case, ["time.end=8.0", "time.outputs=8"])
+    run_case.run(output=tmp_path / "slump")
+    q8 = np.load(tmp_path / "slump" / "repose_ballast_2d.checkpoint.npz")["q"]
+    sim = Simulation.from_case(case, ["preparation.damping_time=0.005", "preparation.until=1.0", "time.end=1.0",
+                                      "time.outputs=10", "time.stop_kinetic_energy=1e-30"])
+    sim.initial_state = lambda: jnp.asarray(q8)
+    ds = sim.run()
+    rms = []
+    for k in range(5, 11):
+        s = ds.isel(time=k)
+        c = s.volume_fraction.values > s.contact_threshold.values
+        speed = np.hypot(s.velocity_x.values, s.velocity_y.values)[c]
+        rms.append(np.sqrt(np.average(speed ** 2, weights=s.density.values[c])))
+    assert max(rms) < 1e-5, rms
+
+
+@pytest.mark.slow
 def test_heap_above_the_slumps_angle_slumps_to_it(slump, tmp_path):
     """A 50 degree heap of the ballast set on the slump's faces slumps, over 20 s, to the slump's own angle:
     over its last second the flank is within 1.5 degrees of the block's final flank, and its surface
