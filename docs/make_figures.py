@@ -971,7 +971,7 @@ def kinetic_energy_budget(ds, time=-1):
     s = ds.isel(time=time)
     a, rho = s.volume_fraction.values, s.density.values
     ke = 0.5 * rho * sum(s[f"velocity_{c}"].values ** 2 for c in "xyz"[:a.ndim])
-    contact = a > s.contact_threshold.values
+    contact = s.pressure.values > 0.0  # grains in contact, as in repose.kinetic_energy_left
     total = ke.sum()
     parts = {"contact": contact, "loose above 0.3": ~contact & (a > 0.3),
              "loose 1e-3 to 0.3": ~contact & (a <= 0.3) & (a > 1e-3), "dust below 1e-3": ~contact & (a <= 1e-3)}
@@ -1058,14 +1058,7 @@ def deposit_under_drag(path, start=None, runs=None):
     print("|---|---|---|---|")
     for i, (tau, ds) in enumerate(runs.items()):
         t = ds.time.values
-        rms, top = [], []
-        for k in range(len(t)):
-            s = ds.isel(time=k)
-            c = s.volume_fraction.values > s.contact_threshold.values
-            speed = np.hypot(s.velocity_x.values, s.velocity_y.values)[c]
-            rms.append(np.sqrt(np.average(speed ** 2, weights=s.density.values[c])))
-            top.append(speed.max())
-        rms, top = 1e3 * np.array(rms), 1e3 * np.array(top)
+        rms, top = 1e3 * np.array([repose.contact_speed(ds, k) for k in range(len(t))]).T
         angle = _flank_angles(ds, 0.5 * float(ds.attrs["critical_volume_fraction"]))
         early, late = t <= DRAG_UNTIL + 1e-9, t > DRAG_UNTIL + 1e-9
         at = [angle[int(np.argmin(np.abs(t - x)))] for x in (0.0, DRAG_UNTIL, DRAG_END)]
@@ -1102,7 +1095,7 @@ def deposit_from_rest(q8, end=1e-3):
     sim.initial_state = lambda: jnp.asarray(q)
     s = sim.run().isel(time=-1)
     a = s.volume_fraction.values
-    contact = a > s.contact_threshold.values
+    contact = s.pressure.values > 0.0
     loose = ~contact & (a > 1e-8)
     beside = np.zeros_like(contact)
     for axis in (0, 1):

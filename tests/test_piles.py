@@ -189,6 +189,22 @@ def test_kinetic_energy_left_is_split_between_the_deposit_and_the_cells_above():
     assert out["kinetic_energy_last_contact_relative"] == pytest.approx(contact / 2.0, rel=1e-12)
 
 
+def test_contact_speed_is_the_mass_weighted_rms_over_the_grains_in_contact():
+    """``repose.contact_speed``: over the cells with ``pressure > 0`` only, weighted by their density."""
+    import xarray as xr
+
+    alpha = np.array([[[0.61, 0.62], [0.58, 0.005]]])
+    u = np.array([[[0.003, 0.0], [0.5, 0.0]]])
+    v = np.array([[[0.0, 0.001], [0.0, -0.35]]])
+    p = np.array([[[100.0, 300.0], [0.0, 0.0]]])
+    dims = ("time", "x", "y")
+    ds = xr.Dataset({"density": (dims, 2700.0 * alpha), "velocity_x": (dims, u), "velocity_y": (dims, v),
+                     "volume_fraction": (dims, alpha), "pressure": (dims, p)})
+    rms, top = repose.contact_speed(ds)
+    assert rms == pytest.approx(np.sqrt((0.61 * 0.003 ** 2 + 0.62 * 0.001 ** 2) / 1.23), rel=1e-12)
+    assert top == pytest.approx(0.003, rel=1e-12)
+
+
 @pytest.mark.xfail(strict=True, reason="measured: no variant of the model stands a 20 degree heap: with the acoustic "
                    "flux its surface moves less than a cell in 0.5 s, but the grains creep at 0.02 m/s rms and the "
                    "kinetic energy does not decay; the gravity-ramp heap with well-balanced first-order acoustic "
@@ -994,12 +1010,7 @@ def test_shipped_deposit_comes_to_rest_under_a_momentum_drag(tmp_path):
                                       "time.outputs=10", "time.stop_kinetic_energy=1e-30"])
     sim.initial_state = lambda: jnp.asarray(q8)
     ds = sim.run()
-    rms = []
-    for k in range(5, 11):
-        s = ds.isel(time=k)
-        c = s.volume_fraction.values > s.contact_threshold.values
-        speed = np.hypot(s.velocity_x.values, s.velocity_y.values)[c]
-        rms.append(np.sqrt(np.average(speed ** 2, weights=s.density.values[c])))
+    rms = [repose.contact_speed(ds, k)[0] for k in range(5, 11)]
     assert max(rms) < 1e-5, rms
 
 

@@ -128,6 +128,15 @@ def grains_rms_speed(ds, level, time=-1) -> float:
     return float(np.sqrt(np.mean(speed2[grains])))
 
 
+def contact_speed(ds, time=-1) -> tuple[float, float]:
+    """The mass-weighted rms and the largest speed [m/s] of snapshot ``time`` over the cells whose grains are
+    in contact (``pressure > 0``, as in ``kinetic_energy_left``): how fast the grains that carry stress move."""
+    snap = ds.isel(time=time)
+    contact = snap["pressure"].values > 0.0
+    speed2 = sum(snap[v].values ** 2 for v in ("velocity_x", "velocity_y", "velocity_z") if v in snap)[contact]
+    return float(np.sqrt(np.average(speed2, weights=snap["density"].values[contact]))), float(np.sqrt(speed2.max()))
+
+
 def kinetic_energy_left(ds, level, cell_volume, time=-1) -> dict:
     """Where the kinetic energy of snapshot ``time`` is: ``kinetic_energy_last`` in all cells and
     ``kinetic_energy_last_deposit`` in the cells of the deposit (volume fraction at least ``level``,
