@@ -534,6 +534,14 @@ def test_loose_friction_of_a_stack_carries_the_weight_above():
                                atol=1e-15)
     np.testing.assert_allclose(dm.sum(), 0.0, atol=1e-12 * np.abs(q[1]).sum())
     assert f[2] > 2 * mu * 9.81 * dt * rho[2]  # more than its own weight's friction
+    # gravity towards the upper end: the same runs, read the other way
+    from hertzflow.numerics.step import _loose_column
+
+    m = jnp.asarray([[5.0, 1.0, 2.0, 3.0, 0.0, 4.0, 1.0]])
+    loose = m > 0.5
+    loose = loose.at[0, 0].set(False)
+    np.testing.assert_array_equal(_loose_column(m * loose, loose, 1, -1), [[0, 6, 5, 3, 0, 5, 1]])
+    np.testing.assert_array_equal(_loose_column(m * loose, loose, 1, 1), [[0, 1, 3, 6, 0, 4, 5]])
 
 
 def test_loose_support_stops_the_approach_and_conserves_momentum():
