@@ -991,7 +991,7 @@ def loose_surface(path, runs=None):
           "above 0.3, 1e-3 to 0.3, below 1e-3 |")
     print("|---|---|---|---|---|---|")
     for i, (label, (over, end)) in enumerate(LOOSE_SURFACE_VARIANTS.items()):
-        ds, t, level, angle = _variant_run(over, runs, label, end)
+        ds, t, level, angle = _grid_run(ROOT / "examples" / "repose_ballast_2d.toml", runs, label, "96,24", end, over)
         cell = float(ds.x[1] - ds.x[0]) * float(ds.y[1] - ds.y[0])
         left = [repose.kinetic_energy_left(ds, level, cell, time=k) for k in range(len(t))]
         spans = [angle[(t >= a - 1e-9) & (t <= b + 1e-9)] for a, b in ((4, 5), (7, 8), (t[-1] - 1, t[-1]))]
@@ -1012,15 +1012,6 @@ def loose_surface(path, runs=None):
                   "shipped set's slump (96 x 24): memory of loose grains and the load of their friction", 8)
 
 
-def _variant_run(over, runs, label, end):
-    """``examples/repose_ballast_2d.toml`` with ``over`` to ``end`` (10 snapshots a second), or ``runs[label]``;
-    with its times, free-surface level and flank angles."""
-    ds = runs[label] if runs is not None else run(ROOT / "examples" / "repose_ballast_2d.toml",
-                                                  over + [f"time.end={end}", f"time.outputs={int(10 * end)}"])
-    level = 0.5 * float(ds.attrs["critical_volume_fraction"])
-    return ds, ds.time.values, level, _flank_angles(ds, level)
-
-
 #: momentum drag times [s] of ``deposit_under_drag`` (0: none), applied for ``DRAG_UNTIL`` s
 DRAG_TIMES = (0.0, 0.05, 0.005)
 DRAG_UNTIL, DRAG_END = 2.0, 4.0
@@ -1032,38 +1023,33 @@ def deposit_under_drag(path, start=None, runs=None):
     time ``DRAG_TIMES`` (``[preparation]``) for the first ``DRAG_UNTIL`` s: the rms and largest speed of the
     grains in contact and the flank against time (docs/piles.md, "The loose surface rows: memory and load";
     about 25 minutes on 2 cores).  ``runs``: the continued datasets by drag time, if computed."""
-    import jax.numpy as jnp
     import matplotlib.pyplot as plt
 
-    from hertzflow.simulation import Simulation
-
-    case = ROOT / "examples" / "repose_ballast_2d.toml"
     with tempfile.TemporaryDirectory() as tmp:
         if runs is None:
             if start is None:
                 start = Path(tmp) / "slump"
-                run(case, ["time.end=8", "time.outputs=80"], output=start)
+                run(ROOT / "examples" / "repose_ballast_2d.toml", ["time.end=8", "time.outputs=80"], output=start)
             q8 = np.load(Path(start) / "repose_ballast_2d.checkpoint.npz")["q"]
-            runs = {}
-            for tau in DRAG_TIMES:
-                over = [f"preparation.damping_time={tau}", f"preparation.until={DRAG_UNTIL if tau else 0.0}",
-                        f"time.end={DRAG_END}", f"time.outputs={int(10 * DRAG_END)}", "time.stop_kinetic_energy=1e-30"]
-                sim = Simulation.from_case(case, over)
-                sim.initial_state = lambda: jnp.asarray(q8)
-                runs[tau] = sim.run()
+            runs = {tau: _continued(q8, [f"preparation.damping_time={tau}",
+                                         f"preparation.until={DRAG_UNTIL if tau else 0.0}", f"time.end={DRAG_END}",
+                                         f"time.outputs={int(10 * DRAG_END)}"]) for tau in DRAG_TIMES}
             deposit_from_rest(q8)
     fig, ax = plt.subplots(1, 2, figsize=(12, 4))
     print("| drag decay time [s] | grains in contact: rms speed over 0-2 s, 2-4 s [mm/s] | largest speed over 0-2 s, "
-          "2-4 s [mm/s] | flank at 0, 2, 4 s [deg] |")
-    print("|---|---|---|---|")
+          "2-4 s [mm/s] | flank at 0, 2, 4 s [deg] | over 0-2 s, the share of their kinetic energy next to a loose "
+          "cell, in each column's top cell in contact |")
+    print("|---|---|---|---|---|")
     for i, (tau, ds) in enumerate(runs.items()):
         t = ds.time.values
         rms, top = 1e3 * np.array([repose.contact_speed(ds, k) for k in range(len(t))]).T
         angle = _flank_angles(ds, 0.5 * float(ds.attrs["critical_volume_fraction"]))
         early, late = t <= DRAG_UNTIL + 1e-9, t > DRAG_UNTIL + 1e-9
         at = [angle[int(np.argmin(np.abs(t - x)))] for x in (0.0, DRAG_UNTIL, DRAG_END)]
+        near, column_top = _surface_share(ds, np.flatnonzero(early & (t > 0.0)))
         print(f"| {tau:g} | {np.sqrt(np.mean(rms[early] ** 2)):.2f}, {np.sqrt(np.mean(rms[late] ** 2)):.2f} | "
-              f"{top[early].max():.1f}, {top[late].max():.1f} | {', '.join(f'{x:.1f}' for x in at)} |")
+              f"{top[early].max():.1f}, {top[late].max():.1f} | {', '.join(f'{x:.1f}' for x in at)} | "
+              f"{near:.2f}, {column_top:.2f} |")
         label = f"drag {tau:g} s to {DRAG_UNTIL:g} s" if tau else "no drag"
         ax[0].semilogy(t, rms, "-", color=f"C{i}", label=label)
         ax[0].semilogy(t, top, ":", color=f"C{i}", lw=0.8)
@@ -1080,41 +1066,44 @@ def deposit_under_drag(path, start=None, runs=None):
     plt.close(fig)
 
 
-def deposit_from_rest(q8, end=1e-3):
-    """The shipped slump's state ``q8`` with its velocities set to zero, run for ``end`` s: the acceleration
-    over g of the cells in contact next to a loose cell and of the other cells in contact (median, 90th
-    percentile, largest), printed (docs/piles.md, "The loose surface rows: memory and load")."""
+def _continued(q, over):
+    """``examples/repose_ballast_2d.toml`` with the overrides ``over`` (and no settling stop), started from the
+    state ``q`` instead of its initial state: its dataset."""
     import jax.numpy as jnp
 
     from hertzflow.simulation import Simulation
 
+    sim = Simulation.from_case(ROOT / "examples" / "repose_ballast_2d.toml", over + ["time.stop_kinetic_energy=1e-30"])
+    sim.initial_state = lambda: jnp.asarray(q)
+    return sim.run()
+
+
+def _surface_share(ds, times):
+    """Over the snapshots ``times``: the shares of the kinetic energy of the grains in contact that are in cells
+    next to a loose cell (``repose.surface_contact``) and in the top cell in contact of each column."""
+    total = near = column_top = 0.0
+    for k in times:
+        s = ds.isel(time=int(k))
+        contact, surface = repose.surface_contact(s)
+        ke = 0.5 * s.density.values * (s.velocity_x.values ** 2 + s.velocity_y.values ** 2)
+        rows = np.arange(contact.shape[1])
+        top = contact & (rows[None, :] == np.where(contact, rows[None, :], -1).max(axis=1, keepdims=True))
+        total, near, column_top = total + ke[contact].sum(), near + ke[surface].sum(), column_top + ke[top].sum()
+    return near / total, column_top / total
+
+
+def deposit_from_rest(q8, end=1e-3):
+    """The shipped slump's state ``q8`` with its velocities set to zero, run for ``end`` s: the acceleration
+    over g of the cells in contact next to a loose cell and of the other cells in contact (median, 90th
+    percentile, largest), printed (docs/piles.md, "The loose surface rows: memory and load")."""
     q = np.array(q8)
     q[1:3] = 0.0
-    sim = Simulation.from_case(ROOT / "examples" / "repose_ballast_2d.toml",
-                               [f"time.end={end}", "time.outputs=1", "time.stop_kinetic_energy=1e-30"])
-    sim.initial_state = lambda: jnp.asarray(q)
-    s = sim.run().isel(time=-1)
-    a = s.volume_fraction.values
-    contact = s.pressure.values > 0.0
-    loose = ~contact & (a > 1e-8)
-    beside = np.zeros_like(contact)
-    for axis in (0, 1):
-        for shift in (-1, 1):
-            beside |= np.roll(loose, shift, axis=axis) & ~_wrapped(a.shape, axis, shift)
-    surface = contact & beside
+    s = _continued(q, [f"time.end={end}", "time.outputs=1"]).isel(time=-1)
+    contact, surface = repose.surface_contact(s)
     acc = np.hypot(s.velocity_x.values, s.velocity_y.values) / end / 9.81
     for label, m in (("next to a loose cell", surface), ("other", contact & ~surface)):
         print(f"from rest, {end:g} s ({s.attrs['steps']} steps): cells in contact {label} ({m.sum()}): |a|/g median "
               f"{np.median(acc[m]):.3f}, 90 % {np.percentile(acc[m], 90):.3f}, largest {acc[m].max():.3f}")
-
-
-def _wrapped(shape, axis, shift):
-    """The cells that ``np.roll(x, shift, axis)`` fills from the other end of the grid."""
-    out = np.zeros(shape, bool)
-    index = [slice(None)] * len(shape)
-    index[axis] = 0 if shift > 0 else -1
-    out[tuple(index)] = True
-    return out
 
 
 COLLAPSE_SHIPPED_GRIDS = {"48 x 20": ("48,20", 6.0), "96 x 40": ("96,40", 8.0), "192 x 80": ("192,80", 5.0)}
@@ -1205,10 +1194,10 @@ def heaps_on_slump_faces(path, runs=None, slump_angle=None):
     plt.close(fig)
 
 
-def _grid_run(case, runs, label, cells, end):
-    """One grid of a grid study: ``runs[label]`` if given, else ``case`` run to ``end`` on ``cells`` (10 snapshots
-    a second); with its times, free-surface level and flank angles."""
-    ds = runs[label] if runs is not None else run(case, [f"grid.cells=[{cells}]", f"time.end={end}",
+def _grid_run(case, runs, label, cells, end, over=()):
+    """One run of a study: ``runs[label]`` if given, else ``case`` with the overrides ``over`` run to ``end`` on
+    ``cells`` (10 snapshots a second); with its times, free-surface level and flank angles."""
+    ds = runs[label] if runs is not None else run(case, [*over, f"grid.cells=[{cells}]", f"time.end={end}",
                                                          f"time.outputs={int(10 * end)}"])
     level = 0.5 * float(ds.attrs["critical_volume_fraction"])
     return ds, ds.time.values, level, _flank_angles(ds, level)

@@ -189,6 +189,21 @@ def test_kinetic_energy_left_is_split_between_the_deposit_and_the_cells_above():
     assert out["kinetic_energy_last_contact_relative"] == pytest.approx(contact / 2.0, rel=1e-12)
 
 
+def test_surface_contact_marks_the_grains_in_contact_with_a_loose_neighbour():
+    """``repose.surface_contact``: cells in contact (``pressure > 0``) that share a face, not a corner, with a loose
+    cell holding grains; an empty neighbour or the grid's edge does not count."""
+    import xarray as xr
+
+    p = np.array([[1.0, 1.0, 1.0], [1.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
+    alpha = np.array([[0.6, 0.6, 0.6], [0.6, 0.6, 0.3], [0.6, 0.0, 0.0]])
+    snap = xr.Dataset({"pressure": (("x", "y"), p), "volume_fraction": (("x", "y"), alpha)})
+    contact, surface = repose.surface_contact(snap)
+    np.testing.assert_array_equal(contact, p > 0)
+    # (0, 2) and (1, 1) share a face with the loose cell (1, 2); (2, 0) is beside an empty cell only, and (0, 1)
+    # touches the loose cell at a corner only
+    np.testing.assert_array_equal(surface, [[False, False, True], [False, True, False], [False, False, False]])
+
+
 def test_contact_speed_is_the_mass_weighted_rms_over_the_grains_in_contact():
     """``repose.contact_speed``: over the cells with ``pressure > 0`` only, weighted by their density."""
     import xarray as xr
@@ -1000,7 +1015,7 @@ def test_shipped_ballast_set_keeps_its_flank_in_the_ballast_range_for_30_s(tmp_p
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="measured (2026-12-25): continued from 8 s under a momentum drag of 5 ms decay "
                    "time, the shipped set's grains in contact keep an rms speed of 0.64 mm/s over 2 s (0.79 without "
-                   "the drag), up to 10 mm/s, 79 % of their kinetic energy in the 43 of 472 cells in contact next to "
+                   "the drag), up to 10 mm/s, 78 % of their kinetic energy in the 43 of 476 cells in contact next to "
                    "a loose cell: the scheme drives its free-surface cells, and the deposit is not a static state of it "
                    "(docs/piles.md, 'The loose surface rows: memory and load')")
 def test_shipped_deposit_comes_to_rest_under_a_momentum_drag(tmp_path):

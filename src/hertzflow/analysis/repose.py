@@ -137,6 +137,16 @@ def contact_speed(ds, time=-1) -> tuple[float, float]:
     return float(np.sqrt(np.average(speed2, weights=snap["density"].values[contact]))), float(np.sqrt(speed2.max()))
 
 
+def surface_contact(snap):
+    """``(contact, surface)`` masks of a 2D snapshot: the cells whose grains are in contact (``pressure > 0``),
+    and those of them with a loose neighbour across a face (grains out of contact, volume fraction above
+    1e-8): the free-surface cells of the grains that carry stress."""
+    contact = snap["pressure"].values > 0.0
+    loose = np.pad(~contact & (snap["volume_fraction"].values > 1e-8), 1)
+    beside = loose[:-2, 1:-1] | loose[2:, 1:-1] | loose[1:-1, :-2] | loose[1:-1, 2:]
+    return contact, contact & beside
+
+
 def kinetic_energy_left(ds, level, cell_volume, time=-1) -> dict:
     """Where the kinetic energy of snapshot ``time`` is: ``kinetic_energy_last`` in all cells and
     ``kinetic_energy_last_deposit`` in the cells of the deposit (volume fraction at least ``level``,
