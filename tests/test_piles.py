@@ -344,6 +344,12 @@ def test_preparation_keys_are_validated():
         Simulation.from_case("examples/pile_stability_2d.toml", ["relaxation.loose_load='stack'"])
     with pytest.raises(CaseError, match="relaxation.loose_support = true: needs material.model = 'granular' and gravity"):
         Simulation.from_case("examples/shear_band_2d.toml", ["relaxation.loose_support=true"])
+    with pytest.raises(CaseError, match="numerics.resting_weight = 'face': needs material.model = 'granular', "
+                       "numerics.flux = 'acoustic', reconstruction = 'godunov' and relaxation.loose_support = true"):
+        Simulation.from_case("examples/repose_ballast_2d.toml", ["numerics.resting_weight='face'",
+                                                                 "relaxation.loose_support=false"])
+    with pytest.raises(CaseError, match="numerics.resting_weight"):
+        Simulation.from_case("examples/repose_ballast_2d.toml", ["numerics.resting_weight='column'"])
 
 
 def _pile_material():
@@ -582,6 +588,77 @@ def test_loose_support_stops_the_approach_and_conserves_momentum():
     np.testing.assert_allclose(u, [0.0, pair(1, 2), pair(1, 2), pair(3, 4), pair(3, 4), v[5]], rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(out[2, 0, 1:].sum(), q[2, 0, 1:].sum(), rtol=1e-12)  # the floor took cell 0's
     np.testing.assert_array_equal(out[1], q[1])  # nothing along the floor: no friction asked
+
+
+def test_a_loose_stack_on_grains_gives_its_weight_to_its_lowest_cell():
+    """``numerics.resting_weight = "face"``: in a run of loose cells resting on grains in contact, each cell above
+    the lowest one that is not moving away from the cell below gives the gravity impulse of its step,
+    ``rho g dt``, to the lowest cell (whose face with the grains carries the whole run's weight); momentum is
+    conserved.  A cell rising off the cell below breaks the chain: it and the cells above it keep their
+    gravity, as do cells above a dilute one and runs not on grains in contact."""
+    from hertzflow.numerics.step import _stack_weight
+
+    dt, g = 1e-3, 9.81
+    # bottom first: 0-1 in contact; 2 the run's lowest cell; 3-5 rest on it (5 on 4, dense); 6 rests on the dilute
+    # 5, 8 on the empty 7: free.  9 in contact, 10 the lowest loose cell, 11 rises off it, 12 rests on the rising
+    # 11: the chain is broken at 11
+    alphas = [0.62, 0.62, 0.5, 0.5, 0.4, 0.1, 0.25, 0.0, 0.5, 0.62, 0.5, 0.5, 0.5]
+    v = np.array([0.0, 0.0, 0.0, -g * dt, -g * dt, -g * dt, -g * dt, 0.0, -g * dt, 0.0, 0.0, 0.5, -g * dt])
+    eq, _, q = _friction_column(0.0, False, alphas, [0.0] * len(alphas))
+    q = np.asarray(q).copy()
+    q[2] = q[0] * v
+    rho = q[0, 0]
+    loose = ~np.asarray(eq.in_contact(jnp.asarray(q)))
+    below = np.concatenate([[0.0], rho[:-1]])
+    out = np.asarray(_stack_weight(eq, jnp.asarray(q), jnp.asarray(loose & (rho > 0)),
+                                   jnp.asarray(below >= 0.3 * MAT.grain_density), 1, -1, dt))
+    dm = out[2, 0] - q[2, 0]
+    w = g * dt * rho
+    expected = np.zeros_like(dm)
+    expected[[3, 4, 5]] = w[[3, 4, 5]]  # their gravity taken back ...
+    expected[2] = -w[3:6].sum()  # ... and given to the lowest cell
+    np.testing.assert_allclose(dm, expected, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(dm.sum(), 0.0, atol=1e-12 * np.abs(q[2]).sum())
+    np.testing.assert_array_equal(out[1], q[1])
+
+
+def test_a_loose_cell_resting_on_a_layer_comes_to_rest_with_its_weight_on_the_face():
+    """A compacted layer (4 x 12 cells, first-order acoustic faces, the shipped set's loose-grain closures)
+    with a loose cell (volume fraction 0.5, below the contact threshold 0.6) put on it at rest, no drag.
+    ``numerics.resting_weight = "face"``: the pair (and the dust the start throws up) has a static state,
+    and reaches it: the largest grain speed falls to 2.6e-9 m/s by 0.5 s, about four times less every 0.05 s,
+    and the top cell of the layer carries the loose cell's weight.  The default, ``"shared"``, has none:
+    the face takes half the loose cell's weight, the support impulse stops the rest, and the pair keeps a
+    velocity that moves no grain (measured 0.82 mm/s, steady from 0.2 s)."""
+    out = {}
+    for mode in ("face", "shared"):
+        case = dict(name="pair", material=dict(model="granular", grain_density=2700.0, grain_diameter=0.05,
+                                               young_modulus=5e7, poisson_ratio=0.25, critical_volume_fraction=0.6,
+                                               threshold_drop=0.07, shear_scale=0.1),
+                    grid=dict(lower=[0.0, 0.0], upper=[0.05, 0.15], cells=[4, 12]), time=dict(end=0.5, outputs=10),
+                    physics=dict(gravity=[0.0, -9.81]),
+                    numerics=dict(vacuum_fraction=1e-8, positivity=True, flux="acoustic", reconstruction="godunov",
+                                  surface_distortion="contact", loose_flux="kinetic", resting_weight=mode),
+                    boundary=dict(x_lower="periodic", x_upper="periodic", y_lower="noslip", y_upper="wall"),
+                    relaxation=dict(model="yield", yield_strain=0.04, loose_grains=True, loose_support=True,
+                                    loose_friction=1.23),
+                    initial=dict(type="body", shape="layer", height=0.1), output=dict(exact=False))
+        sim = Simulation.from_case(case)
+        q0 = np.array(sim.initial_state())
+        q0[:, :, 8] = np.asarray(sim.eq.rest_state(jnp.full((4,), 0.5 * 2700.0)))  # on the layer's top cell (7)
+        sim.initial_state = lambda q0=q0: jnp.asarray(q0)
+        ds = sim.run()
+        assert ds.attrs["status"] == "completed"
+        speed = np.hypot(ds.velocity_x.values, ds.velocity_y.values)
+        grains = ds.volume_fraction.values > 0.3
+        out[mode] = [float(speed[k][grains[k]].max()) for k in range(len(ds.time))], ds.isel(time=-1)
+    face, last = out["face"]
+    assert face[-1] < 1e-7 and face[-1] < 0.1 * face[-3]  # still falling
+    loose = float(last.volume_fraction[0, 8]) * 2700.0 * 9.81 * 0.0125  # its weight per unit area [Pa]
+    half = float(last.volume_fraction[0, 7]) * 2700.0 * 9.81 * 0.00625  # the top cell's own half cell
+    np.testing.assert_allclose(float(last.pressure[0, 7]), loose + half, rtol=0.05)
+    shared = out["shared"][0]
+    assert shared[-1] > 1e-4 and abs(shared[-1] - shared[-3]) < 0.01 * shared[-1]  # steady
 
 
 def test_loose_friction_on_a_noslip_floor():
@@ -1046,3 +1123,41 @@ def test_heap_above_the_slumps_angle_slumps_to_it(slump, tmp_path):
     flanks, moved = _heap_flanks_and_motion(50.0, 20.0, tmp_path, last=1.0)
     assert np.all(np.abs(flanks - slump.attrs["angle_of_repose"]) < 1.5), (flanks, slump.attrs["angle_of_repose"])
     assert moved < 1.0  # the last second
+
+
+@pytest.mark.parametrize("floor", ["noslip", "wall"])
+def test_lateral_walls_carry_the_half_cell_of_the_lateral_stress_gradients(floor):
+    """``numerics.lateral_walls``: with the lateral balance, a floor takes the half cell of the lateral stress
+    gradients between it and its cells' centres, ``t_wall = t_cell + (dy/2) (d sigma_iy/dx + rho g_i)``, as it
+    takes the half cell of the weight: the floor row's update changes by ``-X_i/2``, ``X_i = d sigma_ix/dx``, in
+    the normal component on any wall (the side walls too, with ``X_x = d sigma_xy/dy``) and in the tangential
+    one on a no-slip floor only (a free-slip wall carries no shear), and nowhere else.  On the shipped slump's deposit at rest the floor row otherwise
+    accelerates at 0.12-0.17 g (docs/piles.md, "The weight of a loose cell on its support")."""
+    import dataclasses
+
+    from hertzflow.numerics.boundaries import pad
+    from hertzflow.numerics.step import GHOSTS, _lateral_terms, face_kinds, flux_divergence
+
+    sim = Simulation.from_case("examples/repose_ballast_2d.toml", [
+        "grid.cells=[8, 5]", "grid.upper=[0.1, 0.0625]", "initial.shape='layer'", "initial.height=0.05",
+        f"boundary.y_lower='{floor}'", "relaxation.loose_support=false", "relaxation.loose_friction=0"])
+    eq, faces, dx = sim.eq, sim.faces, tuple(sim.grid.dx)
+    q = np.array(sim.initial_state())
+    x = np.asarray(sim.grid.mesh()[0])
+    q[eq.a_index(0, 1)] = q[eq.a_index(0, 0)] * 0.02 * np.sin(2 * np.pi * x / 0.1)  # a shear varying along x
+    q = jnp.asarray(q)
+    assert bool(np.all(np.asarray(eq.in_contact(q))[:, :4])) and not np.any(np.asarray(eq.in_contact(q))[:, 4])
+    on = dataclasses.replace(sim.scheme, lateral_walls=True)
+    rhs = {s.lateral_walls: np.asarray(flux_divergence(s, eq, faces, q, 0.0, 1e-4, dx)[0]) for s in (sim.scheme, on)}
+    (Xs, _), (X, _) = _lateral_terms(eq, pad(eq, faces, eq.to_primitive(q), 0.0, GHOSTS), dx, face_kinds(faces))
+    change = rhs[True] - rhs[False]
+    for i in range(2):
+        expected = np.zeros_like(change[1 + i])
+        if i == 1 or floor == "noslip":
+            expected[:, 0] = -0.5 * np.asarray(X[i])[:, 1]  # the floor row
+        if i == 0:  # the side walls (free slip): their normal component, X_x = d sigma_xy/dy
+            expected[0, :4] += -0.5 * np.asarray(Xs[0])[1, :4]  # where the edge cell is in contact
+            expected[-1, :4] += -0.5 * np.asarray(Xs[0])[-2, :4]
+        np.testing.assert_allclose(change[1 + i], expected, rtol=1e-9, atol=1e-9 * np.abs(rhs[False][1 + i]).max())
+    assert np.abs(np.asarray(X[0])[:, 1]).max() > 0 and np.abs(np.asarray(X[1])[:, 1]).max() > 0
+    np.testing.assert_array_equal(np.delete(change, [1, 2], axis=0), 0.0)

@@ -110,7 +110,8 @@ def _friction(cfg: C.CaseConfig) -> dict:
     side = -1 if g[a] < 0 else 1
     face = getattr(cfg.boundary, f"{'xyz'[a]}_{'lower' if side < 0 else 'upper'}")
     return dict(loose_friction=mu, loose_support=support, friction_axis=a, friction_side=side,
-                friction_floor=face.type == "noslip", friction_column=cfg.relaxation.loose_load == "column")
+                friction_floor=face.type == "noslip", friction_column=cfg.relaxation.loose_load == "column",
+                resting_face=support and cfg.numerics.resting_weight == "face")
 
 
 #: strips where they were measured to pay (docs/performance.md, "Strips, per model" and "Sub-strips per
@@ -165,7 +166,7 @@ def build_scheme(cfg: C.CaseConfig, devices: int = 1) -> Scheme:
     strips = devices == 1 and jax.default_backend() == "cpu" and not any(cfg.physics.gravity[:1]) and not n.positivity
     return Scheme(
         reconstruction=n.reconstruction, limiter=n.limiter, flux=n.flux, cfl=float(cfg.time.cfl), positivity=n.positivity,
-        well_balanced=well_balanced_axes(cfg), lateral_balance=lateral_balance(cfg), vacuum_fraction=float(n.vacuum_fraction),
+        well_balanced=well_balanced_axes(cfg), lateral_balance=lateral_balance(cfg), lateral_walls=n.lateral_walls, vacuum_fraction=float(n.vacuum_fraction),
         strip_cells=strip_cells(cfg) if strips else 0, strip_parts=strip_parts(cfg) if strips else 1,
         damping_time=float(cfg.preparation.damping_time), damping_until=float(cfg.preparation.until),
         gravity_ramp=float(cfg.preparation.gravity_ramp), curl_cleaning=float(n.curl_cleaning),

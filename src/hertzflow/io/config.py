@@ -159,6 +159,14 @@ class NumericsConfig(_Strict):
         "stress gradients and the weight balance at rest, -dx_a (sum_{b != a} d sigma_ib/dx_b + rho g_i) for "
         "every component i, bounded by the jump itself; false: the weight along gravity only",
     )
+    lateral_walls: bool = Field(
+        False,
+        description="with numerics.lateral_balance: a wall also takes the half cell of the lateral stress "
+        "gradients between it and the edge cell's centre, t_wall = t_cell -+ dx_a/2 (sum_{b != a} d sigma_ib/dx_b), "
+        "in the normal component (any wall) and the tangential ones (noslip), as it takes the half cell of the "
+        "weight: the static state of the cells on a floor under a sloping surface (docs/piles.md, 'The weight of "
+        "a loose cell on its support')",
+    )
     static_bound: bool = Field(
         False,
         description="granular model, MUSCL-Hancock with flux = 'acoustic' (2D/3D): the traction jump that "
@@ -186,6 +194,14 @@ class NumericsConfig(_Strict):
         "pressureless granular gas): 'acoustic' (the acoustic solver with the impedance rho |du|) or 'kinetic' "
         "(the kinetic flux of pressureless gas dynamics, each side's mass, momentum and distortion carried out "
         "at its own normal velocity: colliding loose grains merge and separating ones leave vacuum, docs/piles.md)",
+    )
+    resting_weight: Literal["shared", "face"] = Field(
+        "shared",
+        description="granular model, well-balanced first-order acoustic faces with relaxation.loose_support: the "
+        "weight of a loose cell resting on grains in contact: 'shared' (the face between them takes the mean of "
+        "their two densities as its static jump, and the support impulses carry the rest of the loose cell's "
+        "weight) or 'face' (the face carries the loose cell's whole weight and the support cell's half cell, so that "
+        "the pair has a static state: docs/piles.md, 'The weight of a loose cell on its support')",
     )
     distortion: Literal["conservative", "gpr", "constrained"] = Field(
         "conservative",
@@ -711,6 +727,15 @@ class CaseConfig(_Strict):
                 isinstance(self.material, GranularMaterialConfig) and self.numerics.flux == "acoustic"):
             raise ValueError(f"numerics.loose_flux = '{self.numerics.loose_flux}': needs "
                              "material.model = 'granular' and numerics.flux = 'acoustic'")
+        if self.numerics.resting_weight != "shared" and not (
+                isinstance(self.material, GranularMaterialConfig) and self.numerics.flux == "acoustic"
+                and self.numerics.reconstruction == "godunov" and self.relaxation.loose_support
+                and self.numerics.well_balanced is not False):
+            raise ValueError(f"numerics.resting_weight = '{self.numerics.resting_weight}': needs material.model = "
+                             "'granular', numerics.flux = 'acoustic', reconstruction = 'godunov' and "
+                             "relaxation.loose_support = true")
+        if self.numerics.lateral_walls and not self.numerics.lateral_balance:
+            raise ValueError("numerics.lateral_walls = true: needs numerics.lateral_balance = true")
         if self.numerics.vacuum_fraction > 0 and gas:
             raise ValueError("numerics.vacuum_fraction: only for granular materials (hertz or granular)")
         pr = self.preparation

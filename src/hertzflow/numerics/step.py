@@ -72,6 +72,12 @@ class Scheme:
     friction_floor: bool = static(False)
     #: the friction's normal load is the weight of the run of loose cells above too (``relaxation.loose_load``)
     friction_column: bool = static(False)
+    #: well-balanced first-order faces: a loose cell resting on grains in contact puts its whole weight on
+    #: their face (``numerics.resting_weight = "face"``; ``_balanced_faces``)
+    resting_face: bool = static(False)
+    #: with ``lateral_balance``: walls carry the half cell of the lateral stress gradients between them and the
+    #: edge cell's centre (``numerics.lateral_walls``; ``_balanced_faces``)
+    lateral_walls: bool = static(False)
     #: parabolic cleaning of curl A (granular model, ``numerics.curl_cleaning``): the diffusion number
     #: ``nu dt / h^2`` of ``dA_i/dt = -nu curl curl A_i`` per step, ``h`` the smallest cell size (0: off)
     curl_cleaning: float = 0.0
@@ -294,6 +300,8 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
         rhs = 0.0
         lateral = _lateral_terms(eq, w, dx, kinds) if (balanced and scheme.lateral_balance) else None
         surfaces = _surfaces(scheme, kinds)
+        if scheme.resting_face:
+            runs = _loose_runs(eq, w, scheme.friction_axis, scheme.friction_side)[None]  # a variable axis for _crop
         for a in range(dim):
             wa = _crop(w, dim, a, ng, ng)
             qa = eq.to_conserved(_sl(wa, a, ng - 1, n_pad[a] - ng + 1))
@@ -305,8 +313,14 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
                 carry = (a,) if a in balanced else ()
                 if lateral is not None and a == balanced[0]:
                     carry += tuple(i for i in range(dim) if i not in balanced)
+                resting = None
+                if scheme.resting_face and a == scheme.friction_axis:  # the loose runs' weights, paired as ql, qr
+                    ra = _sl(_crop(runs, dim, a, ng, ng), a, ng - 1, n_pad[a] - ng + 1)
+                    resting = (_sl(ra, a, 0, ra.shape[a + 1] - 1)[0], _sl(ra, a, 1, ra.shape[a + 1])[0])
                 f, extra = _balanced_faces(eq, numflux, ql, qr, a, dx[a], kinds[a],
-                                           None if lateral is None else lateral[a], carry, surfaces[a])
+                                           None if lateral is None else lateral[a], carry, surfaces[a],
+                                           resting=resting, side=scheme.friction_side, walls=scheme.lateral_walls,
+                                           dt=dt)
                 rhs = rhs + extra
             else:
                 f = numflux(eq, ql, qr, a, **({"surface": surfaces[a]} if any(surfaces[a]) else {}))
@@ -458,7 +472,20 @@ def _widen(bound, dim, a):
     return [jnp.pad(j, width) for j in J], jnp.pad(on, width)
 
 
-def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral, carry, surface=(False, False)):
+def _loose_runs(eq, w, axis, side):
+    """On the padded primitive state ``w``: per cell, the density summed over the unbroken run of loose
+    cells from it upwards (``_loose_column``; zero in cells in contact), the ghost layers along ``axis``
+    weightless.  The weight that a loose stack puts on the face of the grains it rests on
+    (``numerics.resting_weight = "face"``)."""
+    loose = ~eq.in_contact(w) & (w[0] > 0.0)
+    n = w.shape[1 + axis]
+    inner = (jnp.arange(n) >= GHOSTS) & (jnp.arange(n) < n - GHOSTS)
+    mass = jnp.where(inner.reshape([-1 if b == axis else 1 for b in range(eq.dim)]) & loose, w[0], 0.0)
+    return _loose_column(mass, loose, axis, side)
+
+
+def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral, carry, surface=(False, False), resting=None,
+                    side=-1, walls=False, dt=0.0):
     """Well-balanced first-order faces along gravity axis ``a`` (acoustic flux, ``numerics.well_balanced``).
 
     Cell centres are ``h`` apart, so a column at rest has the traction jump ``J = -rho_f g_a h``
@@ -498,6 +525,12 @@ def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral, carry, surface=(F
     contact = jnp.where(edge, jnp.where(at(0), cr, cl), cl | cr)  # at a loaded face, the interior cell's
     applied = contact & ~wall
     rho_f = jnp.where(edge, rho_cell, 0.5 * (ql[0] + qr[0]))
+    if resting is not None:  # the support is the side gravity points to (side -1: the lower, L)
+        q_sup, q_up, c_sup, c_up, run = (ql, qr, cl, cr, resting[1]) if side < 0 else (qr, ql, cr, cl, resting[0])
+        # unilateral: not where the loose cell moves away faster than one step of gravity brings back
+        rise = -side * (q_up[1 + a] / jnp.where(q_up[0] > 0.0, q_up[0], 1.0) - q_sup[1 + a] / q_sup[0])
+        on_rest = applied & ~edge & c_sup & ~c_up & (run > 0.0) & (rise <= jnp.abs(g) * dt)
+        rho_f = jnp.where(on_rest, 0.5 * q_sup[0] + run, rho_f)
     hf = jnp.where(edge, 0.5 * h, h)  # the distance from the cell centre to the next state
     jump = jnp.where(applied, -rho_f * g * hf, 0.0)
     if lateral is None:  # the normal component's weight only
@@ -517,11 +550,26 @@ def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral, carry, surface=(F
             balance.append(jnp.where(applied, weight + lat, 0.0))
         balance = tuple(balance)
     f = numflux(eq, ql, qr, a, balance=balance, surface=surface)  # the acoustic flux: it takes both
+    if resting is not None:  # the face traction at rest is the support's one-sided one: t* = t_sup + its half cell
+        for i in range(eq.dim):
+            if balance[i] is not None:
+                weight = -h * rho_f * eq.gravity[i]
+                half = -0.5 * h * q_sup[0] * eq.gravity[i]  # the support's half cell
+                offset = half if side < 0 else weight - half  # t* = t_L + offset at rest
+                f = f.at[1 + i].add(jnp.where(on_rest, -(offset - 0.5 * weight), 0.0))
     if any(surface):  # the loaded face's traction is the ghost side's: t*_R = t* + J/2 (upper), t*_L = t* - J/2
         side = jnp.where(at(0), 0.5, -0.5)
         for i in range(eq.dim):
             if balance[i] is not None:
                 f = f.at[1 + i].add(jnp.where(edge, side * balance[i], 0.0))
+    if walls and lateral is not None:  # the wall's half cell of the lateral stress gradients, as of the weight below
+        X, _ = lateral
+        pair = lambda x, k: jax.lax.slice_in_dim(x, k, n_f + k, axis=a)  # noqa: E731
+        noslip = (at(0) & (kinds[0] == "noslip")) | (at(n_f - 1) & (kinds[1] == "noslip"))
+        for i in range(eq.dim):
+            x_in = jnp.where(at(0), pair(X[i], 1), pair(X[i], 0))
+            held = wall if i == a else noslip
+            f = f.at[1 + i].add(jnp.where(held & contact, 0.5 * h * x_in, 0.0) * jnp.where(at(0), -1.0, 1.0))
     if not carry:  # no weight along a: these faces carry none
         return f, 0.0
     cells = lambda x, k: jax.lax.slice_in_dim(x, k, n_f - 1 + k, axis=a)  # noqa: E731 (face k below/above)
@@ -538,6 +586,8 @@ def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral, carry, surface=(F
         # the weight where the faces carry it (rho_f g where applied), minus the rho g of gravity_source
         carried = jnp.where(applied, rho_f * g_i, 0.0)
         lo, hi = cells(carried, 0), cells(carried, 1)
+        if resting is not None:  # a resting face balances both its cells' shares exactly (the support's half, the whole loose cell)
+            lo_on, hi_on = lo_on & ~cells(on_rest, 0), hi_on & ~cells(on_rest, 1)
         extra = 0.5 * (jnp.where(lo_on, lo - rho * g_i, 0.0) + jnp.where(hi_on, hi - rho * g_i, 0.0))
         out = out.at[1 + i].set(extra)
     return f, out
@@ -670,6 +720,9 @@ def loose_friction(scheme, eq, q, dt):
     safe_b = jnp.where(rho_b > 0.0, rho_b, 1.0)
     reduced = jnp.where(has, rho * rho_b / jnp.maximum(rho + rho_b, 1e-300), rho)  # the floor: infinite mass
     out = q
+    if scheme.resting_face:  # the weight of a loose stack on grains in contact goes down to its lowest cell
+        out = _stack_weight(eq, q, loose, has & dense, a, side, dt)
+        q = out
     if scheme.loose_support:  # unilateral contact: the approach along gravity is stopped (reduced-mass impulse)
         rel = q[1 + a] / safe - jnp.where(has, qb[1 + a] / safe_b, 0.0)
         p = jnp.where(on & (rel * side > 0.0), reduced * rel, 0.0)
@@ -686,6 +739,27 @@ def loose_friction(scheme, eq, q, dt):
         p = per * x  # taken from the loose cell, given to the cell below (what the cell above gives)
         out = out.at[1 + b].add(_neighbour(p, a, -side) - p)
     return out
+
+
+def _stack_weight(eq, q, loose, dense_below, a, side, dt):
+    """``numerics.resting_weight = "face"``: the loose cells of a run that rests on grains in contact, above its
+    lowest cell and not moving away from the cell below, give their weight to that lowest cell, whose face with
+    the grains carries the whole run's (``_balanced_faces``): their gravity impulse ``rho g dt`` goes down the run,
+    and a stack at rest stays at rest (momentum is conserved)."""
+    d = eq.dim
+    rho = q[0]
+    safe = jnp.where(rho > 0.0, rho, 1.0)
+    v = q[1 + a] / safe
+    below = lambda x: _neighbour(x, x.ndim - d + a, side)  # noqa: E731
+    contact_below = below(eq.in_contact(q).astype(rho.dtype)) > 0.5
+    bottom = loose & contact_below  # the lowest cell of a run on grains in contact
+    rel = v - below(v)
+    candidate = loose & dense_below & ~contact_below & (rel * side >= 0.0)  # approaching the cell below, or at rest
+    # ... on an unbroken chain of such cells down to a lowest cell on grains in contact
+    upper = candidate & (_loose_column(bottom.astype(rho.dtype), candidate | bottom, a, -side) > 0.0)
+    impulse = jnp.where(upper, rho * eq.gravity[a] * dt, 0.0)  # the gravity these cells got in the step
+    given = _loose_column(impulse, upper | bottom, a, side) - impulse  # what the upper cells of my run give
+    return q.at[1 + a].add(jnp.where(bottom, given, 0.0) - impulse)
 
 
 def _loose_column(m, loose, axis, side):
