@@ -66,6 +66,7 @@ def main():
     shipped_set_grids(FIG / "shipped_set_grids.png")
     loose_surface(FIG / "loose_surface.png")
     deposit_under_drag(FIG / "deposit_under_drag.png")
+    resting_weight(FIG / "resting_weight.png")
     collapse_shipped_set(FIG / "collapse_shipped_set.png")
     heaps_on_slump_faces(FIG / "heaps_on_slump_faces.png")
     heaps_first_order(FIG / "heaps_first_order.png")
@@ -1064,6 +1065,94 @@ def deposit_under_drag(path, start=None, runs=None):
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
+
+
+#: the static-state options of ``resting_weight``: label -> overrides of the shipped set
+RESTING_VARIANTS = {
+    "shipped ('shared')": [],
+    "resting_weight 'cell'": ["numerics.resting_weight='cell'"],
+    "resting_weight 'stack'": ["numerics.resting_weight='stack'"],
+    "lateral_walls": ["numerics.lateral_walls=true"],
+}
+RESTING_DRAG, RESTING_DRAG_END = 0.005, 1.0
+
+
+def resting_weight(path, start=None, runs=None):
+    """A loose cell resting on grains in contact, and the floor row under a flank (docs/piles.md, "The weight of
+    a loose cell on its support"): (left) ``repose.loose_cell_on_a_layer`` with each ``numerics.resting_weight``;
+    (middle) the shipped slump's state at 8 s (the checkpoint in ``start``, else computed) continued for
+    ``RESTING_DRAG_END`` s under a momentum drag of ``RESTING_DRAG`` s with each of ``RESTING_VARIANTS``: the rms
+    speed of the grains in contact; (right) the slump run from the start with each (96 x 24, 8 s): the flank.
+    Prints the tables (about 40 minutes on 2 cores).  ``runs``: ``{"pair": {mode: ds}, "drag": {label: ds},
+    "slump": {label: ds}}``, any part given."""
+    import matplotlib.pyplot as plt
+
+    runs = dict(runs or {})
+    case = ROOT / "examples" / "repose_ballast_2d.toml"
+    with tempfile.TemporaryDirectory() as tmp:
+        if "pair" not in runs:
+            runs["pair"] = {m: repose.loose_cell_on_a_layer(case, [f"numerics.resting_weight='{m}'"])
+                            for m in ("shared", "cell", "stack")}
+        if "slump" not in runs:
+            runs["slump"] = {}
+            for label, over in RESTING_VARIANTS.items():
+                out = Path(tmp) / f"slump{len(runs['slump'])}"
+                runs["slump"][label] = run(case, over + ["time.end=8", "time.outputs=80"], output=out)
+                if not over and start is None:
+                    start = out
+        if "drag" not in runs:
+            if start is None:
+                start = Path(tmp) / "slump"
+                run(case, ["time.end=8", "time.outputs=80"], output=start)
+            q8 = np.load(Path(start) / "repose_ballast_2d.checkpoint.npz")["q"]
+            runs["drag"] = {label: _continued(q8, over + [
+                f"preparation.damping_time={RESTING_DRAG}", f"preparation.until={RESTING_DRAG_END}",
+                f"time.end={RESTING_DRAG_END}", f"time.outputs={int(10 * RESTING_DRAG_END)}"])
+                for label, over in RESTING_VARIANTS.items()}
+    fig, ax = plt.subplots(1, 3, figsize=(16, 4))
+    print("| `numerics.resting_weight` | largest grain speed at 0.1, 0.2, 0.3, 0.5 s [m/s] | top cell's `-sigma_yy` "
+          "against the weight above it (loose cells and its own half cell) [Pa] |")
+    print("|---|---|---|")
+    for i, (mode, ds) in enumerate(runs["pair"].items()):
+        t = ds.time.values
+        speed = np.hypot(ds.velocity_x.values, ds.velocity_y.values)
+        top = [speed[k][ds.volume_fraction.values[k] > 0.3].max() for k in range(len(t))]
+        last = ds.isel(time=-1)
+        rho, dy = last.density.values[0], float(ds.y[1] - ds.y[0])
+        at = [top[int(np.argmin(np.abs(t - x)))] for x in (0.1, 0.2, 0.3, 0.5)]
+        print(f"| '{mode}' | {', '.join(f'{x:.2g}' for x in at)} | {-float(last.stress_yy[0, 7]):.2f} against "
+              f"{9.81 * dy * (rho[8:].sum() + 0.5 * rho[7]):.2f} |")
+        ax[0].semilogy(t[1:], top[1:], "o-", color=f"C{i}", label=f"resting_weight '{mode}'")
+    ax[0].set_xlabel("time [s]")
+    ax[0].set_ylabel("largest grain speed [m/s]")
+    ax[0].set_title("a loose cell (0.5) put at rest on a layer, no drag", fontsize=9)
+    ax[0].legend(fontsize=8)
+    print()
+    print(f"| variant | from the deposit at 8 s under a {RESTING_DRAG * 1e3:g} ms drag: grains in contact, rms speed "
+          f"over 0-0.5, 0.5-1 s [mm/s] | largest [mm/s] | slump from the start: flank over 4-5, 7-8 s [deg] | "
+          "kinetic energy left at 8 s: all, grains in contact |")
+    print("|---|---|---|---|---|")
+    for i, label in enumerate(RESTING_VARIANTS):
+        ds = runs["drag"][label]
+        t = ds.time.values
+        rms, top = 1e3 * np.array([repose.contact_speed(ds, k) for k in range(len(t))]).T
+        early, late = (t > 0) & (t <= 0.5 + 1e-9), t > 0.5 + 1e-9
+        sl, ts, level, angle = _grid_run(case, runs["slump"], label, "96,24", 8.0)
+        cell = float(sl.x[1] - sl.x[0]) * float(sl.y[1] - sl.y[0])
+        left = repose.kinetic_energy_left(sl, level, cell)
+        spans = [angle[(ts >= a - 1e-9) & (ts <= b + 1e-9)] for a, b in ((4, 5), (7, 8))]
+        print(f"| {label} | {np.sqrt(np.mean(rms[early] ** 2)):.2f}, {np.sqrt(np.mean(rms[late] ** 2)):.2f} | "
+              f"{top[t > 0].max():.1f} | {', '.join(f'{np.nanmin(x):.1f}-{np.nanmax(x):.1f}' for x in spans)} | "
+              f"{left['kinetic_energy_last_relative']:.1e}, {left['kinetic_energy_last_contact_relative']:.1e} |")
+        ax[1].semilogy(t[1:], rms[1:], "-", color=f"C{i}", label=label)
+        ax[2].plot(ts, angle, "-", color=f"C{i}", label=label)
+    ax[1].set_xlabel("time after 8 s of slump [s]")
+    ax[1].set_ylabel("rms speed of the grains in contact [mm/s]")
+    ax[1].set_title(f"the shipped deposit under a {RESTING_DRAG * 1e3:g} ms drag", fontsize=9)
+    ax[1].legend(fontsize=8)
+    ax[2].set_ylim(25, 55)
+    ax[2].set_title("the slump from the start (96 x 24)", fontsize=9)
+    _save_with_flank_panel(fig, ax[2], path, 8)
 
 
 def _continued(q, over):

@@ -344,9 +344,9 @@ def test_preparation_keys_are_validated():
         Simulation.from_case("examples/pile_stability_2d.toml", ["relaxation.loose_load='stack'"])
     with pytest.raises(CaseError, match="relaxation.loose_support = true: needs material.model = 'granular' and gravity"):
         Simulation.from_case("examples/shear_band_2d.toml", ["relaxation.loose_support=true"])
-    with pytest.raises(CaseError, match="numerics.resting_weight = 'face': needs material.model = 'granular', "
+    with pytest.raises(CaseError, match="numerics.resting_weight = 'stack': needs material.model = 'granular', "
                        "numerics.flux = 'acoustic', reconstruction = 'godunov' and relaxation.loose_support = true"):
-        Simulation.from_case("examples/repose_ballast_2d.toml", ["numerics.resting_weight='face'",
+        Simulation.from_case("examples/repose_ballast_2d.toml", ["numerics.resting_weight='stack'",
                                                                  "relaxation.loose_support=false"])
     with pytest.raises(CaseError, match="numerics.resting_weight"):
         Simulation.from_case("examples/repose_ballast_2d.toml", ["numerics.resting_weight='column'"])
@@ -591,19 +591,19 @@ def test_loose_support_stops_the_approach_and_conserves_momentum():
 
 
 def test_a_loose_stack_on_grains_gives_its_weight_to_its_lowest_cell():
-    """``numerics.resting_weight = "face"``: in a run of loose cells resting on grains in contact, each cell above
-    the lowest one that is not moving away from the cell below gives the gravity impulse of its step,
-    ``rho g dt``, to the lowest cell (whose face with the grains carries the whole run's weight); momentum is
-    conserved.  A cell rising off the cell below breaks the chain: it and the cells above it keep their
-    gravity, as do cells above a dilute one and runs not on grains in contact."""
+    """``numerics.resting_weight = "stack"``: partly filled loose cells (below ``alpha_c0/2``) resting on the
+    lowest loose cell of a run on grains in contact, and not moving away from the cell below, give the gravity
+    impulse of their step, ``rho g dt``, to that lowest cell (whose face with the grains carries the whole run's
+    weight); momentum is conserved.  A denser loose cell falls into the cell below (and breaks the chain), as do
+    cells above a dilute cell or an empty one, and a cell rising off the cell below keeps its gravity."""
     from hertzflow.numerics.step import _stack_weight
 
     dt, g = 1e-3, 9.81
-    # bottom first: 0-1 in contact; 2 the run's lowest cell; 3-5 rest on it (5 on 4, dense); 6 rests on the dilute
-    # 5, 8 on the empty 7: free.  9 in contact, 10 the lowest loose cell, 11 rises off it, 12 rests on the rising
-    # 11: the chain is broken at 11
-    alphas = [0.62, 0.62, 0.5, 0.5, 0.4, 0.1, 0.25, 0.0, 0.5, 0.62, 0.5, 0.5, 0.5]
-    v = np.array([0.0, 0.0, 0.0, -g * dt, -g * dt, -g * dt, -g * dt, 0.0, -g * dt, 0.0, 0.0, 0.5, -g * dt])
+    # bottom first: 0-1 in contact; 2 the run's lowest cell; 3 (partly filled) rests on it; 4 on the dilute 3,
+    # 6 on the empty 5: free.  7 in contact, 8 the lowest loose cell, 9 (dense) on it falls, 10 (partly filled)
+    # rests on the falling 9: the chain is broken.  11 in contact, 12 the lowest loose cell, 13 rises off it
+    alphas = [0.62, 0.62, 0.5, 0.1, 0.05, 0.0, 0.5, 0.62, 0.45, 0.5, 0.2, 0.62, 0.5, 0.2]
+    v = np.array([0.0, 0.0, 0.0, -g * dt, -g * dt, 0.0, -g * dt, 0.0, 0.0, -g * dt, -g * dt, 0.0, 0.0, 0.5])
     eq, _, q = _friction_column(0.0, False, alphas, [0.0] * len(alphas))
     q = np.asarray(q).copy()
     q[2] = q[0] * v
@@ -615,50 +615,36 @@ def test_a_loose_stack_on_grains_gives_its_weight_to_its_lowest_cell():
     dm = out[2, 0] - q[2, 0]
     w = g * dt * rho
     expected = np.zeros_like(dm)
-    expected[[3, 4, 5]] = w[[3, 4, 5]]  # their gravity taken back ...
-    expected[2] = -w[3:6].sum()  # ... and given to the lowest cell
+    expected[3], expected[2] = w[3], -w[3]  # its gravity taken back and given to the lowest cell
     np.testing.assert_allclose(dm, expected, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(dm.sum(), 0.0, atol=1e-12 * np.abs(q[2]).sum())
     np.testing.assert_array_equal(out[1], q[1])
 
 
 def test_a_loose_cell_resting_on_a_layer_comes_to_rest_with_its_weight_on_the_face():
-    """A compacted layer (4 x 12 cells, first-order acoustic faces, the shipped set's loose-grain closures)
-    with a loose cell (volume fraction 0.5, below the contact threshold 0.6) put on it at rest, no drag.
-    ``numerics.resting_weight = "face"``: the pair (and the dust the start throws up) has a static state,
-    and reaches it: the largest grain speed falls to 2.6e-9 m/s by 0.5 s, about four times less every 0.05 s,
-    and the top cell of the layer carries the loose cell's weight.  The default, ``"shared"``, has none:
-    the face takes half the loose cell's weight, the support impulse stops the rest, and the pair keeps a
-    velocity that moves no grain (measured 0.82 mm/s, steady from 0.2 s)."""
+    """``repose.loose_cell_on_a_layer``: the shipped set's scheme (first-order acoustic faces, loose-grain
+    closures) on a compacted layer with a loose cell (volume fraction 0.5, below the contact threshold 0.6) put
+    on it at rest, no drag; the start throws up a little dust (0.002) onto it.  ``numerics.resting_weight =
+    "stack"``: the pair and its dust have a static state, and reach it: the largest grain speed falls to 2.6e-9
+    m/s by 0.5 s, about four times less every 0.05 s, and the layer's top cell carries the weight of everything
+    loose above it exactly.  ``"cell"`` holds the loose cell but not its dust, which keeps it at 1.0e-5 m/s.
+    The default, ``"shared"``, has no static state: the face takes half the loose cell's weight, the support
+    impulses stop the rest, and the pair keeps a velocity that moves no grain (0.82 mm/s, steady from 0.2 s)."""
     out = {}
-    for mode in ("face", "shared"):
-        case = dict(name="pair", material=dict(model="granular", grain_density=2700.0, grain_diameter=0.05,
-                                               young_modulus=5e7, poisson_ratio=0.25, critical_volume_fraction=0.6,
-                                               threshold_drop=0.07, shear_scale=0.1),
-                    grid=dict(lower=[0.0, 0.0], upper=[0.05, 0.15], cells=[4, 12]), time=dict(end=0.5, outputs=10),
-                    physics=dict(gravity=[0.0, -9.81]),
-                    numerics=dict(vacuum_fraction=1e-8, positivity=True, flux="acoustic", reconstruction="godunov",
-                                  surface_distortion="contact", loose_flux="kinetic", resting_weight=mode),
-                    boundary=dict(x_lower="periodic", x_upper="periodic", y_lower="noslip", y_upper="wall"),
-                    relaxation=dict(model="yield", yield_strain=0.04, loose_grains=True, loose_support=True,
-                                    loose_friction=1.23),
-                    initial=dict(type="body", shape="layer", height=0.1), output=dict(exact=False))
-        sim = Simulation.from_case(case)
-        q0 = np.array(sim.initial_state())
-        q0[:, :, 8] = np.asarray(sim.eq.rest_state(jnp.full((4,), 0.5 * 2700.0)))  # on the layer's top cell (7)
-        sim.initial_state = lambda q0=q0: jnp.asarray(q0)
-        ds = sim.run()
+    for mode in ("stack", "cell", "shared"):
+        ds = repose.loose_cell_on_a_layer("examples/repose_ballast_2d.toml", [f"numerics.resting_weight='{mode}'"])
         assert ds.attrs["status"] == "completed"
         speed = np.hypot(ds.velocity_x.values, ds.velocity_y.values)
         grains = ds.volume_fraction.values > 0.3
         out[mode] = [float(speed[k][grains[k]].max()) for k in range(len(ds.time))], ds.isel(time=-1)
-    face, last = out["face"]
-    assert face[-1] < 1e-7 and face[-1] < 0.1 * face[-3]  # still falling
-    loose = float(last.volume_fraction[0, 8]) * 2700.0 * 9.81 * 0.0125  # its weight per unit area [Pa]
-    half = float(last.volume_fraction[0, 7]) * 2700.0 * 9.81 * 0.00625  # the top cell's own half cell
-    np.testing.assert_allclose(float(last.pressure[0, 7]), loose + half, rtol=0.05)
-    shared = out["shared"][0]
-    assert shared[-1] > 1e-4 and abs(shared[-1] - shared[-3]) < 0.01 * shared[-1]  # steady
+    stack, last = out["stack"]
+    assert stack[-1] < 1e-7 and stack[-1] < 0.1 * stack[-3]  # still falling
+    dy, rho = float(ds.y[1] - ds.y[0]), last.density.values[0]
+    assert rho[8] > 0.49 * 2700.0 and not last.pressure.values[0, 8] > 0 and rho[9] > 1e-3 * 2700.0  # loose, dust on it
+    np.testing.assert_allclose(-float(last.stress_yy[0, 7]), 9.81 * dy * (rho[8:].sum() + 0.5 * rho[7]), rtol=1e-6)
+    cell, shared = out["cell"][0], out["shared"][0]
+    for steady, lo, hi in ((cell, 3e-6, 3e-5), (shared, 3e-4, 3e-3)):
+        assert lo < steady[-1] < hi and abs(steady[-1] - steady[-3]) < 0.02 * steady[-1]
 
 
 def test_loose_friction_on_a_noslip_floor():

@@ -111,7 +111,8 @@ def _friction(cfg: C.CaseConfig) -> dict:
     face = getattr(cfg.boundary, f"{'xyz'[a]}_{'lower' if side < 0 else 'upper'}")
     return dict(loose_friction=mu, loose_support=support, friction_axis=a, friction_side=side,
                 friction_floor=face.type == "noslip", friction_column=cfg.relaxation.loose_load == "column",
-                resting_face=support and cfg.numerics.resting_weight == "face")
+                resting_face=support and cfg.numerics.resting_weight != "shared",
+                resting_stack=support and cfg.numerics.resting_weight == "stack")
 
 
 #: strips where they were measured to pay (docs/performance.md, "Strips, per model" and "Sub-strips per

@@ -147,6 +147,27 @@ def surface_contact(snap):
     return contact, contact & beside
 
 
+def loose_cell_on_a_layer(case, overrides=(), alpha=0.5, end=0.5, outputs=10):
+    """``case`` (a 2D granular deposit case: its material, numerics, relaxation and floor) as a compacted layer
+    0.1 m deep on 4 x 12 cells of 1.25 cm, periodic across, with a loose cell of volume fraction ``alpha`` (below
+    the contact threshold) put at rest on each of its columns (row 8), run for ``end`` s without drag or
+    settling stop: is a loose cell resting on grains in contact a static state of the scheme
+    (``numerics.resting_weight``, docs/piles.md)?  Returns the dataset."""
+    import jax.numpy as jnp
+
+    from ..simulation import Simulation
+
+    sim = Simulation.from_case(case, ["grid.lower=[0.0, 0.0]", "grid.upper=[0.05, 0.15]", "grid.cells=[4, 12]",
+                                      "boundary.x_lower='periodic'", "boundary.x_upper='periodic'",
+                                      "initial.shape='layer'", "initial.height=0.1", f"time.end={end}",
+                                      f"time.outputs={outputs}", "time.stop_kinetic_energy=1e-30",
+                                      "preparation.damping_time=0", "preparation.until=0"] + list(overrides))
+    q = np.array(sim.initial_state())
+    q[:, :, 8] = np.asarray(sim.eq.rest_state(jnp.full((4,), alpha * sim.eq.material.grain_density, sim.dtype)))
+    sim.initial_state = lambda: jnp.asarray(q)
+    return sim.run()
+
+
 def kinetic_energy_left(ds, level, cell_volume, time=-1) -> dict:
     """Where the kinetic energy of snapshot ``time`` is: ``kinetic_energy_last`` in all cells and
     ``kinetic_energy_last_deposit`` in the cells of the deposit (volume fraction at least ``level``,

@@ -195,13 +195,15 @@ class NumericsConfig(_Strict):
         "(the kinetic flux of pressureless gas dynamics, each side's mass, momentum and distortion carried out "
         "at its own normal velocity: colliding loose grains merge and separating ones leave vacuum, docs/piles.md)",
     )
-    resting_weight: Literal["shared", "face"] = Field(
+    resting_weight: Literal["shared", "cell", "stack"] = Field(
         "shared",
         description="granular model, well-balanced first-order acoustic faces with relaxation.loose_support: the "
         "weight of a loose cell resting on grains in contact: 'shared' (the face between them takes the mean of "
         "their two densities as its static jump, and the support impulses carry the rest of the loose cell's "
-        "weight) or 'face' (the face carries the loose cell's whole weight and the support cell's half cell, so that "
-        "the pair has a static state: docs/piles.md, 'The weight of a loose cell on its support')",
+        "weight); 'cell' (unless it moves away, the face carries the loose cell's whole weight and the support "
+        "cell's half cell, so that the pair has a static state); 'stack' (the face carries the weight of the "
+        "whole run of loose cells above, whose upper cells hand their gravity down to the lowest one: a loose "
+        "stack has a static state too); docs/piles.md, 'The weight of a loose cell on its support'",
     )
     distortion: Literal["conservative", "gpr", "constrained"] = Field(
         "conservative",

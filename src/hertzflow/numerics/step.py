@@ -73,8 +73,11 @@ class Scheme:
     #: the friction's normal load is the weight of the run of loose cells above too (``relaxation.loose_load``)
     friction_column: bool = static(False)
     #: well-balanced first-order faces: a loose cell resting on grains in contact puts its whole weight on
-    #: their face (``numerics.resting_weight = "face"``; ``_balanced_faces``)
+    #: their face (``numerics.resting_weight = "cell"`` or ``"stack"``; ``_balanced_faces``)
     resting_face: bool = static(False)
+    #: ... and the weight of the whole loose stack above it, its upper cells' gravity handed down the stack
+    #: (``numerics.resting_weight = "stack"``; ``_stack_weight``)
+    resting_stack: bool = static(False)
     #: with ``lateral_balance``: walls carry the half cell of the lateral stress gradients between them and the
     #: edge cell's centre (``numerics.lateral_walls``; ``_balanced_faces``)
     lateral_walls: bool = static(False)
@@ -301,7 +304,7 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
         lateral = _lateral_terms(eq, w, dx, kinds) if (balanced and scheme.lateral_balance) else None
         surfaces = _surfaces(scheme, kinds)
         if scheme.resting_face:
-            runs = _loose_runs(eq, w, scheme.friction_axis, scheme.friction_side)[None]  # a variable axis for _crop
+            runs = _loose_runs(eq, w, scheme.friction_axis, scheme.friction_side, scheme.resting_stack)[None]  # for _crop
         for a in range(dim):
             wa = _crop(w, dim, a, ng, ng)
             qa = eq.to_conserved(_sl(wa, a, ng - 1, n_pad[a] - ng + 1))
@@ -472,16 +475,20 @@ def _widen(bound, dim, a):
     return [jnp.pad(j, width) for j in J], jnp.pad(on, width)
 
 
-def _loose_runs(eq, w, axis, side):
-    """On the padded primitive state ``w``: per cell, the density summed over the unbroken run of loose
-    cells from it upwards (``_loose_column``; zero in cells in contact), the ghost layers along ``axis``
-    weightless.  The weight that a loose stack puts on the face of the grains it rests on
-    (``numerics.resting_weight = "face"``)."""
+def _loose_runs(eq, w, axis, side, stack=True):
+    """On the padded primitive state ``w``: per loose cell, the weight (density) it puts on the face of the grains
+    in contact below it, if it rests on them (zero in cells in contact; the ghost layers along ``axis``
+    weightless): its own (``numerics.resting_weight = "cell"``) or, ``stack``, its own and that of the unbroken
+    run of partly filled cells (below ``alpha_c0/2``) above it (``"stack"``, ``_loose_column``)."""
     loose = ~eq.in_contact(w) & (w[0] > 0.0)
     n = w.shape[1 + axis]
     inner = (jnp.arange(n) >= GHOSTS) & (jnp.arange(n) < n - GHOSTS)
     mass = jnp.where(inner.reshape([-1 if b == axis else 1 for b in range(eq.dim)]) & loose, w[0], 0.0)
-    return _loose_column(mass, loose, axis, side)
+    if not stack:
+        return mass
+    dilute = w[0] < 0.5 * eq.material.critical_volume_fraction * eq.material.grain_density
+    run = loose & (dilute | (_neighbour(eq.in_contact(w).astype(w.dtype), axis, side) > 0.5))
+    return _loose_column(jnp.where(run, mass, 0.0), run, axis, side)
 
 
 def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral, carry, surface=(False, False), resting=None,
@@ -720,7 +727,7 @@ def loose_friction(scheme, eq, q, dt):
     safe_b = jnp.where(rho_b > 0.0, rho_b, 1.0)
     reduced = jnp.where(has, rho * rho_b / jnp.maximum(rho + rho_b, 1e-300), rho)  # the floor: infinite mass
     out = q
-    if scheme.resting_face:  # the weight of a loose stack on grains in contact goes down to its lowest cell
+    if scheme.resting_stack:  # the weight of a loose stack on grains in contact goes down to its lowest cell
         out = _stack_weight(eq, q, loose, has & dense, a, side, dt)
         q = out
     if scheme.loose_support:  # unilateral contact: the approach along gravity is stopped (reduced-mass impulse)
@@ -742,10 +749,13 @@ def loose_friction(scheme, eq, q, dt):
 
 
 def _stack_weight(eq, q, loose, dense_below, a, side, dt):
-    """``numerics.resting_weight = "face"``: the loose cells of a run that rests on grains in contact, above its
-    lowest cell and not moving away from the cell below, give their weight to that lowest cell, whose face with
-    the grains carries the whole run's (``_balanced_faces``): their gravity impulse ``rho g dt`` goes down the run,
-    and a stack at rest stays at rest (momentum is conserved)."""
+    """``numerics.resting_weight = "stack"``: partly filled loose cells (below ``alpha_c0/2``) resting on a loose
+    cell that rests on grains in contact, and not moving away from the cell below, give their weight to that
+    lowest loose cell, whose face with the grains carries the whole run's (``_balanced_faces``, ``_loose_runs``):
+    their gravity impulse ``rho g dt`` goes down the run, and such a stack at rest stays at rest (momentum is
+    conserved).  Denser loose cells on a loose cell are a packing with a gap below: they fall into it (merging
+    through ``loose_support``) and compact, as with ``"cell"``.  Measured (docs/piles.md): holding every loose
+    stack so keeps a slumping block's dilated wedge loose and rigid, and was removed."""
     d = eq.dim
     rho = q[0]
     safe = jnp.where(rho > 0.0, rho, 1.0)
@@ -754,7 +764,8 @@ def _stack_weight(eq, q, loose, dense_below, a, side, dt):
     contact_below = below(eq.in_contact(q).astype(rho.dtype)) > 0.5
     bottom = loose & contact_below  # the lowest cell of a run on grains in contact
     rel = v - below(v)
-    candidate = loose & dense_below & ~contact_below & (rel * side >= 0.0)  # approaching the cell below, or at rest
+    dilute = rho < 0.5 * eq.material.critical_volume_fraction * eq.material.grain_density  # partly filled
+    candidate = loose & dilute & dense_below & ~contact_below & (rel * side >= 0.0)  # approaching the cell below, or at rest
     # ... on an unbroken chain of such cells down to a lowest cell on grains in contact
     upper = candidate & (_loose_column(bottom.astype(rho.dtype), candidate | bottom, a, -side) > 0.0)
     impulse = jnp.where(upper, rho * eq.gravity[a] * dt, 0.0)  # the gravity these cells got in the step
