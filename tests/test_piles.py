@@ -1117,8 +1117,9 @@ def test_lateral_walls_carry_the_half_cell_of_the_lateral_stress_gradients(floor
     gradients between it and its cells' centres, ``t_wall = t_cell + (dy/2) (d sigma_iy/dx + rho g_i)``, as it
     takes the half cell of the weight: the floor row's update changes by ``-X_i/2``, ``X_i = d sigma_ix/dx``, in
     the normal component on any wall (the side walls too, with ``X_x = d sigma_xy/dy``) and in the tangential
-    one on a no-slip floor only (a free-slip wall carries no shear), and nowhere else.  On the shipped slump's deposit at rest the floor row otherwise
-    accelerates at 0.12-0.17 g (docs/piles.md, "The weight of a loose cell on its support")."""
+    one on a no-slip floor only (a free-slip wall carries no shear), and nowhere else.  On the shipped slump's
+    deposit at rest the floor row otherwise accelerates at a median 0.11 g (docs/piles.md, "The weight of a loose
+    cell on its support")."""
     import dataclasses
 
     from hertzflow.numerics.boundaries import pad
