@@ -304,7 +304,7 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
         lateral = _lateral_terms(eq, w, dx, kinds) if (balanced and scheme.lateral_balance) else None
         surfaces = _surfaces(scheme, kinds)
         if scheme.resting_face:
-            runs = _loose_runs(eq, w, scheme.friction_axis, scheme.friction_side, scheme.resting_stack)[None]  # for _crop
+            runs = _loose_runs(eq, w, scheme.friction_axis, scheme.friction_side, scheme.resting_stack, dt)[None]
         for a in range(dim):
             wa = _crop(w, dim, a, ng, ng)
             qa = eq.to_conserved(_sl(wa, a, ng - 1, n_pad[a] - ng + 1))
@@ -475,19 +475,23 @@ def _widen(bound, dim, a):
     return [jnp.pad(j, width) for j in J], jnp.pad(on, width)
 
 
-def _loose_runs(eq, w, axis, side, stack=True):
+def _loose_runs(eq, w, axis, side, stack=True, dt=0.0):
     """On the padded primitive state ``w``: per loose cell, the weight (density) it puts on the face of the grains
     in contact below it, if it rests on them (zero in cells in contact; the ghost layers along ``axis``
-    weightless): its own (``numerics.resting_weight = "cell"``) or, ``stack``, its own and that of the unbroken
-    run of partly filled cells (below ``alpha_c0/2``) above it (``"stack"``, ``_loose_column``)."""
+    weightless): its own (``numerics.resting_weight = "cell"``) or, ``stack``, its own and that of the cells that
+    ``_stack_weight`` hands down to it: the unbroken run above it of partly filled cells (below ``alpha_c0/2``),
+    each on a cell of at least ``alpha_c0/2`` and not rising off it faster than gravity brings back in ``dt``."""
     loose = ~eq.in_contact(w) & (w[0] > 0.0)
     n = w.shape[1 + axis]
     inner = (jnp.arange(n) >= GHOSTS) & (jnp.arange(n) < n - GHOSTS)
     mass = jnp.where(inner.reshape([-1 if b == axis else 1 for b in range(eq.dim)]) & loose, w[0], 0.0)
     if not stack:
         return mass
-    dilute = w[0] < 0.5 * eq.material.critical_volume_fraction * eq.material.grain_density
-    run = loose & (dilute | (_neighbour(eq.in_contact(w).astype(w.dtype), axis, side) > 0.5))
+    below = lambda x: _neighbour(x, axis, side)  # noqa: E731
+    half = 0.5 * eq.material.critical_volume_fraction * eq.material.grain_density
+    rise = -side * (w[1 + axis] - below(w[1 + axis]))
+    resting = (w[0] < half) & (below(w[0]) >= half) & (rise <= jnp.abs(eq.gravity[axis]) * dt)
+    run = loose & (resting | (below(eq.in_contact(w).astype(w.dtype)) > 0.5))
     return _loose_column(jnp.where(run, mass, 0.0), run, axis, side)
 
 
