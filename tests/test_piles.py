@@ -625,7 +625,7 @@ def test_a_loose_cell_resting_on_a_layer_comes_to_rest_with_its_weight_on_the_fa
     """``repose.loose_cell_on_a_layer``: the shipped set's scheme (first-order acoustic faces, loose-grain
     closures) on a compacted layer with a loose cell (volume fraction 0.5, below the contact threshold 0.6) put
     on it at rest, no drag; the start throws up a little dust (0.002) onto it.  ``numerics.resting_weight =
-    "stack"``: the pair and its dust have a static state, and reach it: the largest grain speed falls to 2.6e-9
+    "stack"``: the pair and its dust have a static state, and reach it: the largest grain speed falls to 2.8e-9
     m/s by 0.5 s, about four times less every 0.05 s, and the layer's top cell carries the weight of everything
     loose above it exactly.  ``"cell"`` holds the loose cell but not its dust, which keeps it at 1.0e-5 m/s.
     The default, ``"shared"``, has no static state: the face takes half the loose cell's weight, the support
