@@ -67,6 +67,7 @@ def main():
     loose_surface(FIG / "loose_surface.png")
     deposit_under_drag(FIG / "deposit_under_drag.png")
     resting_weight(FIG / "resting_weight.png")
+    surface_flips()
     collapse_shipped_set(FIG / "collapse_shipped_set.png")
     heaps_on_slump_faces(FIG / "heaps_on_slump_faces.png")
     heaps_first_order(FIG / "heaps_first_order.png")
@@ -1153,6 +1154,32 @@ def resting_weight(path, start=None, runs=None):
     ax[2].set_ylim(25, 55)
     ax[2].set_title("the slump from the start (96 x 24)", fontsize=9)
     _save_with_flank_panel(fig, ax[2], path, 8)
+
+
+def surface_flips(start=None, end=0.5):
+    """Which cells of the shipped deposit change between contact and loose, and why: its slump's state at 8 s (the
+    checkpoint in ``start``, else computed) continued for ``end`` s under the 5 ms drag with 400 snapshots a
+    second; for the cells above 0.5 that lose or regain contact between two snapshots, the change of their volume
+    fraction and contact threshold, and their volume fraction and shear strain before (printed; docs/piles.md,
+    "The weight of a loose cell on its support")."""
+    with tempfile.TemporaryDirectory() as tmp:
+        if start is None:
+            start = Path(tmp) / "slump"
+            run(ROOT / "examples" / "repose_ballast_2d.toml", ["time.end=8", "time.outputs=80"], output=start)
+        q8 = np.load(Path(start) / "repose_ballast_2d.checkpoint.npz")["q"]
+    ds = _continued(q8, [f"preparation.damping_time={RESTING_DRAG}", f"preparation.until={end}", f"time.end={end}",
+                         f"time.outputs={int(400 * end)}"])
+    a, th, g = ds.volume_fraction.values, ds.contact_threshold.values, ds.shear_strain.values
+    c = ds.pressure.values > 0.0
+    for loses, label in ((True, "to loose"), (False, "to contact")):
+        rows = []
+        for k in range(1, len(ds.time)):
+            m = ((c[k - 1] & ~c[k]) if loses else (~c[k - 1] & c[k])) & (a[k] > 0.5)
+            rows += [(a[k][m] - a[k - 1][m]), (th[k][m] - th[k - 1][m]), a[k - 1][m], g[k - 1][m], g[k][m]]
+        da, dth, a0, g0, g1 = (np.concatenate(rows[i::5]) for i in range(5))
+        print(f"{label}: {len(da)} in {end:g} s; median change of the volume fraction {np.median(da):.1e}, of the "
+              f"threshold {np.median(dth):.1e} (the threshold moved more in {np.mean(np.abs(dth) > np.abs(da)):.0%}); "
+              f"before: volume fraction {np.median(a0):.4f}, shear strain {np.median(g0):.3f}; after: {np.median(g1):.3f}")
 
 
 def _continued(q, over):
