@@ -1027,16 +1027,12 @@ def deposit_under_drag(path, start=None, runs=None):
     about 25 minutes on 2 cores).  ``runs``: the continued datasets by drag time, if computed."""
     import matplotlib.pyplot as plt
 
-    with tempfile.TemporaryDirectory() as tmp:
-        if runs is None:
-            if start is None:
-                start = Path(tmp) / "slump"
-                run(ROOT / "examples" / "repose_ballast_2d.toml", ["time.end=8", "time.outputs=80"], output=start)
-            q8 = np.load(Path(start) / "repose_ballast_2d.checkpoint.npz")["q"]
-            runs = {tau: _continued(q8, [f"preparation.damping_time={tau}",
-                                         f"preparation.until={DRAG_UNTIL if tau else 0.0}", f"time.end={DRAG_END}",
-                                         f"time.outputs={int(10 * DRAG_END)}"]) for tau in DRAG_TIMES}
-            deposit_from_rest(q8)
+    if runs is None:
+        q8 = _slump_state_at_8s(start)
+        runs = {tau: _continued(q8, [f"preparation.damping_time={tau}",
+                                     f"preparation.until={DRAG_UNTIL if tau else 0.0}", f"time.end={DRAG_END}",
+                                     f"time.outputs={int(10 * DRAG_END)}"]) for tau in DRAG_TIMES}
+        deposit_from_rest(q8)
     fig, ax = plt.subplots(1, 2, figsize=(12, 4))
     print("| drag decay time [s] | grains in contact: rms speed over 0-2 s, 2-4 s [mm/s] | largest speed over 0-2 s, "
           "2-4 s [mm/s] | flank at 0, 2, 4 s [deg] | over 0-2 s, the share of their kinetic energy next to a loose "
@@ -1102,10 +1098,7 @@ def resting_weight(path, start=None, runs=None):
                 if not over and start is None:
                     start = out
         if "drag" not in runs:
-            if start is None:
-                start = Path(tmp) / "slump"
-                run(case, ["time.end=8", "time.outputs=80"], output=start)
-            q8 = np.load(Path(start) / "repose_ballast_2d.checkpoint.npz")["q"]
+            q8 = _slump_state_at_8s(start)
             runs["drag"] = {label: _continued(q8, over + [
                 f"preparation.damping_time={RESTING_DRAG}", f"preparation.until={RESTING_DRAG_END}",
                 f"time.end={RESTING_DRAG_END}", f"time.outputs={int(10 * RESTING_DRAG_END)}"])
@@ -1162,12 +1155,7 @@ def surface_flips(start=None, end=0.5):
     second; for the cells above 0.5 that lose or regain contact between two snapshots, the change of their volume
     fraction and contact threshold, and their volume fraction and shear strain before (printed; docs/piles.md,
     "The weight of a loose cell on its support")."""
-    with tempfile.TemporaryDirectory() as tmp:
-        if start is None:
-            start = Path(tmp) / "slump"
-            run(ROOT / "examples" / "repose_ballast_2d.toml", ["time.end=8", "time.outputs=80"], output=start)
-        q8 = np.load(Path(start) / "repose_ballast_2d.checkpoint.npz")["q"]
-    ds = _continued(q8, [f"preparation.damping_time={RESTING_DRAG}", f"preparation.until={end}", f"time.end={end}",
+    ds = _continued(_slump_state_at_8s(start), [f"preparation.damping_time={RESTING_DRAG}", f"preparation.until={end}", f"time.end={end}",
                          f"time.outputs={int(400 * end)}"])
     a, th, g = ds.volume_fraction.values, ds.contact_threshold.values, ds.shear_strain.values
     c = ds.pressure.values > 0.0
@@ -1180,6 +1168,16 @@ def surface_flips(start=None, end=0.5):
         print(f"{label}: {len(da)} in {end:g} s; median change of the volume fraction {np.median(da):.1e}, of the "
               f"threshold {np.median(dth):.1e} (the threshold moved more in {np.mean(np.abs(dth) > np.abs(da)):.0%}); "
               f"before: volume fraction {np.median(a0):.4f}, shear strain {np.median(g0):.3f}; after: {np.median(g1):.3f}")
+
+
+def _slump_state_at_8s(start=None):
+    """The conserved state of the shipped slump at 8 s: the checkpoint of a run to 8 s written in ``start``, else
+    computed (about 7 minutes on 2 cores)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        if start is None:
+            start = Path(tmp) / "slump"
+            run(ROOT / "examples" / "repose_ballast_2d.toml", ["time.end=8", "time.outputs=80"], output=start)
+        return np.load(Path(start) / "repose_ballast_2d.checkpoint.npz")["q"]
 
 
 def _continued(q, over):
