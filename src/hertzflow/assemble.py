@@ -167,7 +167,8 @@ def build_scheme(cfg: C.CaseConfig, devices: int = 1) -> Scheme:
     strips = devices == 1 and jax.default_backend() == "cpu" and not any(cfg.physics.gravity[:1]) and not n.positivity
     return Scheme(
         reconstruction=n.reconstruction, limiter=n.limiter, flux=n.flux, cfl=float(cfg.time.cfl), positivity=n.positivity,
-        well_balanced=well_balanced_axes(cfg), lateral_balance=lateral_balance(cfg), lateral_walls=n.lateral_walls, vacuum_fraction=float(n.vacuum_fraction),
+        well_balanced=well_balanced_axes(cfg), lateral_balance=lateral_balance(cfg), lateral_walls=n.lateral_walls,
+        vacuum_fraction=float(n.vacuum_fraction),
         strip_cells=strip_cells(cfg) if strips else 0, strip_parts=strip_parts(cfg) if strips else 1,
         damping_time=float(cfg.preparation.damping_time), damping_until=float(cfg.preparation.until),
         gravity_ramp=float(cfg.preparation.gravity_ramp), curl_cleaning=float(n.curl_cleaning),

@@ -488,7 +488,7 @@ def _loose_runs(eq, w, axis, side, stack=True, dt=0.0):
     if not stack:
         return mass
     below = lambda x: _neighbour(x, axis, side)  # noqa: E731
-    half = 0.5 * eq.material.critical_volume_fraction * eq.material.grain_density
+    half = _half_packing(eq)
     rise = -side * (w[1 + axis] - below(w[1 + axis]))
     resting = (w[0] < half) & (below(w[0]) >= half) & (rise <= jnp.abs(eq.gravity[axis]) * dt)
     run = loose & (resting | (below(eq.in_contact(w).astype(w.dtype)) > 0.5))
@@ -597,7 +597,8 @@ def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral, carry, surface=(F
         # the weight where the faces carry it (rho_f g where applied), minus the rho g of gravity_source
         carried = jnp.where(applied, rho_f * g_i, 0.0)
         lo, hi = cells(carried, 0), cells(carried, 1)
-        if resting is not None:  # a resting face balances both its cells' shares exactly (the support's half, the whole loose cell)
+        if resting is not None:  # a resting face balances both its cells' shares exactly (the support's half cell,
+            # the whole loose cell)
             lo_on, hi_on = lo_on & ~cells(on_rest, 0), hi_on & ~cells(on_rest, 1)
         extra = 0.5 * (jnp.where(lo_on, lo - rho * g_i, 0.0) + jnp.where(hi_on, hi - rho * g_i, 0.0))
         out = out.at[1 + i].set(extra)
@@ -713,7 +714,6 @@ def loose_friction(scheme, eq, q, dt):
     impulse ``reduced * du_n`` goes to the cell below, or into a no-slip floor); one moving away is left
     free.  With ``loose_friction = 0`` only the support acts."""
     d, a, side = eq.dim, scheme.friction_axis, scheme.friction_side
-    mat = eq.material
     rho = q[0]
     safe = jnp.where(rho > 0.0, rho, 1.0)
     loose = ~eq.in_contact(q) & (rho > 0.0)
@@ -724,7 +724,7 @@ def loose_friction(scheme, eq, q, dt):
     qb = below(q)
     has = below(jnp.ones_like(rho)) > 0.5
     rho_b = qb[0]
-    dense = rho_b >= 0.5 * mat.critical_volume_fraction * mat.grain_density
+    dense = rho_b >= _half_packing(eq)
     floor = ~has & scheme.friction_floor
     on = loose & ((has & dense) | floor)
     tang = [b for b in range(d) if b != a]
@@ -768,13 +768,21 @@ def _stack_weight(eq, q, loose, dense_below, a, side, dt):
     contact_below = below(eq.in_contact(q).astype(rho.dtype)) > 0.5
     bottom = loose & contact_below  # the lowest cell of a run on grains in contact
     rel = v - below(v)
-    dilute = rho < 0.5 * eq.material.critical_volume_fraction * eq.material.grain_density  # partly filled
-    candidate = loose & dilute & dense_below & ~contact_below & (rel * side >= 0.0)  # approaching the cell below, or at rest
+    dilute = rho < _half_packing(eq)  # partly filled
+    # approaching the cell below, or at rest
+    candidate = loose & dilute & dense_below & ~contact_below & (rel * side >= 0.0)
     # ... on an unbroken chain of such cells down to a lowest cell on grains in contact
     upper = candidate & (_loose_column(bottom.astype(rho.dtype), candidate | bottom, a, -side) > 0.0)
     impulse = jnp.where(upper, rho * eq.gravity[a] * dt, 0.0)  # the gravity these cells got in the step
     given = _loose_column(impulse, upper | bottom, a, side) - impulse  # what the upper cells of my run give
     return q.at[1 + a].add(jnp.where(bottom, given, 0.0) - impulse)
+
+
+def _half_packing(eq):
+    """The density of half the contact threshold, ``alpha_c0/2``: a cell at least this dense supports loose grains
+    (``loose_friction``); a loose cell below it is partly filled (``numerics.resting_weight = "stack"``, whose
+    ``_loose_runs`` and ``_stack_weight`` must agree on it)."""
+    return 0.5 * eq.material.critical_volume_fraction * eq.material.grain_density
 
 
 def _loose_column(m, loose, axis, side):
