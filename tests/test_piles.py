@@ -220,6 +220,31 @@ def test_contact_speed_is_the_mass_weighted_rms_over_the_grains_in_contact():
     assert top == pytest.approx(0.003, rel=1e-12)
 
 
+@pytest.mark.parametrize("over", [[], ["relaxation.dilatancy_angle=15", "relaxation.critical_dilation=0.05"]],
+                         ids=["shipped", "dilatancy"])
+def test_conserved_state_is_read_back_from_a_snapshot(over):
+    """``repose.conserved_state``: the conserved variables of the granular model from its output (momenta from the
+    velocities, the grains at rest from the rest fraction, the elastic density from the plastic dilation), exact
+    to round-off on a state with all of them non-trivial."""
+    import xarray as xr
+
+    from conftest import EXAMPLES
+
+    sim = Simulation.from_case(EXAMPLES / "repose_ballast_2d.toml", ["grid.cells=[6,4]"] + over)
+    eq = sim.eq
+    q = np.array(sim.initial_state())
+    rng = np.random.default_rng(3)
+    q[1:3] = q[0] * rng.normal(0.0, 0.1, (2,) + q.shape[1:])
+    for c in eq.carried:  # rho m in [0, rho]; rho_e = rho J_p with J_p in [1, 1.05]
+        scale = rng.uniform(0.0, 1.0, q.shape[1:]) if eq.conserved_names[c] == "rest_density" else rng.uniform(
+            1.0, 1.05, q.shape[1:])
+        q[c] = q[0] * scale
+    fields = {k: (("x", "y"), np.asarray(v)) for k, v in eq.output_fields(jnp.asarray(q)).items()}
+    back = repose.conserved_state(eq, xr.Dataset(fields))
+    assert set(eq.conserved_names[c] for c in eq.carried) == {"rest_density", "elastic_density"} & set(eq.conserved_names)
+    np.testing.assert_allclose(back, q, rtol=1e-12, atol=1e-12 * np.abs(q).max())
+
+
 @pytest.mark.xfail(strict=True, reason="measured: no variant of the model stands a 20 degree heap: with the acoustic "
                    "flux its surface moves less than a cell in 0.5 s, but the grains creep at 0.02 m/s rms and the "
                    "kinetic energy does not decay; the gravity-ramp heap with well-balanced first-order acoustic "
@@ -1098,6 +1123,72 @@ def test_shipped_deposit_comes_to_rest_under_a_momentum_drag(tmp_path):
     ds = sim.run()
     rms = [repose.contact_speed(ds, k)[0] for k in range(5, 11)]
     assert max(rms) < 1e-5, rms
+
+
+DRAG_BELOW_A_STEP = ["preparation.damping_time=0.00005", "time.stop_kinetic_energy=1e-30"]
+
+
+@pytest.mark.slow
+def test_a_flat_layer_settles_under_a_drag_shorter_than_a_time_step():
+    """The control of the deposit's test below: a flat layer of the shipped set (16 x 24 cells, periodic across)
+    whose density is perturbed by 1e-3 (``repose.layer_with_density_noise``), run under a momentum drag of
+    0.05 ms decay time (below the 0.13 ms step, the slowest dynamics of the scheme), settles towards its
+    equilibrium: the median unbalanced force of its cells in contact below the top row (``repose.unbalanced_force``)
+    falls from 4.9 g to below 5e-3 g in 0.5 s, and keeps falling over the last 0.3 s (measured 4.9 g, 0.012 g
+    at 0.1 s, 0.0021 g at 0.5 s; at equilibrium 5e-7 g; docs/piles.md, "The deposit under a drag shorter than a
+    time step")."""
+    from conftest import EXAMPLES
+
+    case = EXAMPLES / "repose_ballast_2d.toml"
+    layer = ["grid.cells=[16,24]", "grid.upper=[0.2,0.3]", "boundary.x_lower='periodic'",
+             "boundary.x_upper='periodic'", "initial={type='body', shape='layer', height=0.2}"]
+    sim, q0, q = repose.layer_with_density_noise(case, layer)
+
+    def below_top(state):
+        snap, acc = repose.unbalanced_force(case, state, layer)
+        contact = snap.pressure.values > 0.0
+        return float(np.median(acc[contact & np.roll(contact, -1, axis=1)]))
+
+    assert below_top(q0) < 1e-5
+    start = below_top(q)
+    assert start > 1.0
+    sim = Simulation.from_case(case, layer + DRAG_BELOW_A_STEP + ["preparation.until=0.5", "time.end=0.5",
+                                                                  "time.outputs=5"])
+    sim.initial_state = lambda: jnp.asarray(q)
+    ds = sim.run()
+    force = [below_top(repose.conserved_state(sim.eq, ds.isel(time=k))) for k in (2, 3, 4, 5)]
+    assert force[-1] < 5e-3 and np.all(np.diff(force) < 0), force
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="measured (2026-12-25): under the drag shorter than a step, with the lateral "
+                   "balance, numerics.resting_weight = 'stack' and lateral_walls, the median unbalanced force of the "
+                   "deposit's cells in contact away from its surface grows from 0.0028 g to 0.028 g at 0.1 s and 0.039 "
+                   "g at 1 s (0.060 g without the options); next to a loose cell it stays at 0.03-0.05 g: no static "
+                   "state of the scheme is near the deposit (docs/piles.md, 'The deposit under a drag shorter than a "
+                   "time step')")
+def test_shipped_deposit_settles_under_a_drag_shorter_than_a_time_step(tmp_path):
+    """The shipped set's slump at 8 s, continued for 0.5 s under the drag of the flat layer's test above (with the
+    static-state options of the balanced faces), settles as the layer does: the median unbalanced force of its
+    cells in contact not next to a loose cell falls below its value at 8 s (about 8 minutes here)."""
+    from conftest import EXAMPLES
+
+    case = EXAMPLES / "repose_ballast_2d.toml"
+    Simulation.from_case(case, ["time.end=8.0", "time.outputs=8"]).run(output=tmp_path / "slump")
+    q8 = np.load(tmp_path / "slump" / "repose_ballast_2d.checkpoint.npz")["q"]
+    options = ["numerics.lateral_balance=true", "numerics.resting_weight='stack'", "numerics.lateral_walls=true"]
+
+    def away_from_surface(state):
+        snap, acc = repose.unbalanced_force(case, state, options)
+        contact, surface = repose.surface_contact(snap)
+        return float(np.median(acc[contact & ~surface]))
+
+    sim = Simulation.from_case(case, options + DRAG_BELOW_A_STEP + ["preparation.until=0.5", "time.end=0.5",
+                                                                    "time.outputs=5"])
+    sim.initial_state = lambda: jnp.asarray(q8)
+    ds = sim.run()
+    start, end = away_from_surface(q8), away_from_surface(repose.conserved_state(sim.eq, ds.isel(time=-1)))
+    assert end < start, (start, end)
 
 
 @pytest.mark.slow

@@ -168,6 +168,67 @@ def loose_cell_on_a_layer(case, overrides=(), alpha=0.5, end=0.5, outputs=10):
     return sim.run()
 
 
+def conserved_state(eq, snap):
+    """The conserved state of the granular model ``eq`` (its ``conserved_names``) from one snapshot of its
+    output: momenta from the velocities, the elastic density from the plastic dilation and the density of
+    grains at rest from the rest fraction (numpy, variables first)."""
+    rho = snap["density"].values
+
+    def entry(name):
+        if name.startswith("momentum_"):
+            return rho * snap[f"velocity_{name[-1]}"].values
+        if name == "elastic_density":
+            return rho * np.exp(snap["plastic_dilation"].values)
+        if name == "rest_density":
+            return rho * snap["rest_fraction"].values
+        return snap[name].values
+
+    return np.stack([entry(n) for n in eq.conserved_names])
+
+
+def unbalanced_force(case, q, overrides=(), step=1.3e-4):
+    """The unbalanced force of the state ``q`` of ``case`` (2D granular, with ``overrides``): its velocities set
+    to zero and run for ``step`` s (about a step of the shipped deposit), ``|u| / (step |g|)`` per cell.  Returns
+    the snapshot after it (pressure, contact) and that acceleration over g (docs/piles.md, "The deposit under a
+    drag shorter than a time step")."""
+    import jax.numpy as jnp
+
+    from ..simulation import Simulation
+
+    sim = Simulation.from_case(case, list(overrides) + [f"time.end={step}", "time.outputs=1",
+                                                         "time.stop_kinetic_energy=1e-30",
+                                                         "preparation.damping_time=0", "preparation.until=0"])
+    q = np.array(q)
+    q[1:1 + sim.eq.dim] = 0.0
+    sim.initial_state = lambda: jnp.asarray(q)
+    snap = sim.run().isel(time=-1)
+    speed = np.sqrt(sum(snap[f"velocity_{a}"].values ** 2 for a in "xyz"[:sim.eq.dim]))
+    return snap, speed / float(snap.time) / float(np.linalg.norm(sim.eq.gravity))
+
+
+def layer_with_density_noise(case, overrides=(), noise=1e-3, seed=0):
+    """A 2D granular ``case`` (with ``overrides``, a flat layer) at its initial equilibrium, and the same with the
+    density of its grains (above ``alpha_c0/2``) multiplied by ``1 + noise N(0, 1)``, its distortion's volume and
+    grains at rest with it (``det A`` and ``rho m`` follow ``rho``): returns ``(sim, q_equilibrium, q_noisy)``, the
+    control of docs/piles.md, "The deposit under a drag shorter than a time step"."""
+    from ..simulation import Simulation
+
+    sim = Simulation.from_case(case, list(overrides))
+    eq = sim.eq
+    q0 = np.asarray(sim.initial_state())
+    grains = q0[0] > 0.5 * eq.material.grain_density * eq.material.critical_volume_fraction
+    f = 1.0 + noise * np.random.default_rng(seed).standard_normal(q0[0].shape) * grains
+    scale = np.ones_like(q0)
+    scale[0] = f
+    for i in range(eq.dim):
+        for j in range(eq.dim):
+            scale[eq.a_index(i, j)] = f ** (1.0 / eq.dim)
+    for name in ("elastic_density", "rest_density"):
+        if name in eq.conserved_names:
+            scale[eq.conserved_names.index(name)] = f
+    return sim, q0, q0 * scale
+
+
 def kinetic_energy_left(ds, level, cell_volume, time=-1) -> dict:
     """Where the kinetic energy of snapshot ``time`` is: ``kinetic_energy_last`` in all cells and
     ``kinetic_energy_last_deposit`` in the cells of the deposit (volume fraction at least ``level``,
