@@ -11,10 +11,11 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
 from hertzflow.analysis import convergence, repose
 from hertzflow.analysis.heap import grid_scale, involution as heap_involution, stress_state as heap_stress_state
-from hertzflow.simulation import run
+from hertzflow.simulation import Simulation, run
 
 ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
@@ -68,6 +69,7 @@ def main():
     deposit_under_drag(FIG / "deposit_under_drag.png")
     resting_weight(FIG / "resting_weight.png")
     surface_flips()
+    drag_limit(FIG / "drag_limit.png")
     collapse_shipped_set(FIG / "collapse_shipped_set.png")
     heaps_on_slump_faces(FIG / "heaps_on_slump_faces.png")
     heaps_first_order(FIG / "heaps_first_order.png")
@@ -1170,6 +1172,122 @@ def surface_flips(start=None, end=0.5):
               f"before: volume fraction {np.median(a0):.4f}, shear strain {np.median(g0):.3f}; after: {np.median(g1):.3f}")
 
 
+#: the drags of ``drag_limit``: label -> overrides of the shipped set (decay time of the momentum drag, options)
+DRAG_LIMIT_VARIANTS = {
+    "5 ms": ["preparation.damping_time=0.005"],
+    "0.5 ms": ["preparation.damping_time=0.0005"],
+    "0.05 ms": ["preparation.damping_time=0.00005"],
+    "0.05 ms, lateral_balance, 'stack'": ["preparation.damping_time=0.00005", "numerics.lateral_balance=true",
+                                          "numerics.resting_weight='stack'"],
+    "0.05 ms, lateral_balance, 'stack', lateral_walls": [
+        "preparation.damping_time=0.00005", "numerics.lateral_balance=true", "numerics.resting_weight='stack'",
+        "numerics.lateral_walls=true"],
+}
+
+
+def drag_limit(path, start=None, runs=None, end=1.0):
+    """Is there a static state of the scheme near the shipped deposit?  Its slump's state at 8 s (the run to 8 s
+    written in ``start``, else computed) continued for ``end`` s under momentum drags down to a decay time below the
+    time step (``DRAG_LIMIT_VARIANTS``), where each step's velocity is the acceleration of that step: per drag the
+    rms and largest speed of the grains in contact, the cells in contact, the cells flowing (rest fraction below
+    1), the kinetic energy against the slump's peak, and the unbalanced force at 0, 0.1 s and ``end``
+    (``_imbalance``), printed, and the speeds against time; then the control, ``layer_under_drag``
+    (docs/piles.md, "The deposit under a drag shorter than a time step"; about 15 minutes on 2 cores).
+    ``runs``: the continued datasets by label, if computed."""
+    import matplotlib.pyplot as plt
+
+    with tempfile.TemporaryDirectory() as tmp:
+        if start is None:
+            start = Path(tmp) / "slump"
+            run(ROOT / "examples" / "repose_ballast_2d.toml", ["time.end=8", "time.outputs=80"], output=start)
+        q8 = np.load(Path(start) / "repose_ballast_2d.checkpoint.npz")["q"]
+        slump_ds = xr.open_dataset(Path(start) / "repose_ballast_2d.nc")
+        peak = float(_kinetic_energy(slump_ds).max())
+        slump_ds.close()
+    if runs is None:
+        runs = {label: _continued(q8, over + [f"preparation.until={end}", f"time.end={end}",
+                                              f"time.outputs={int(10 * end)}"])
+                for label, over in DRAG_LIMIT_VARIANTS.items()}
+    print("| drag decay time, options | grains in contact: rms speed over 0-0.5, 0.5-1 s [mm/s] | largest [mm/s] | "
+          "cells in contact at 0 s, fewest after, at 1 s | cells flowing, in all snapshots | kinetic energy over "
+          "0.1-1 s, of the slump's peak | unbalanced force at 0, 0.1, 1 s, median over g: next to a loose cell; "
+          "other cells in contact |")
+    print("|---|---|---|---|---|---|---|")
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for i, (label, ds) in enumerate(runs.items()):
+        t = ds.time.values
+        rms, top = 1e3 * np.array([repose.contact_speed(ds, k) for k in range(len(t))]).T
+        early, late = (t > 0) & (t <= 0.5 * end + 1e-9), t > 0.5 * end + 1e-9
+        contact = (ds.pressure.values > 0.0).sum(axis=(1, 2))
+        flowing = int(((ds.rest_fraction.values < 1.0) & (ds.pressure.values > 0.0)).sum())
+        ke = _kinetic_energy(ds)[t > 0] / peak
+        over = [o for o in DRAG_LIMIT_VARIANTS[label] if not o.startswith("preparation.")]
+        eq = Simulation.from_case(ROOT / "examples" / "repose_ballast_2d.toml", over).eq
+        force = [_imbalance(repose.conserved_state(eq, ds.isel(time=k)), over)
+                 for k in (0, int(np.argmin(np.abs(t - 0.1))), -1)]
+        print(f"| {label} | {np.sqrt(np.mean(rms[early] ** 2)):.3f}, {np.sqrt(np.mean(rms[late] ** 2)):.3f} | "
+              f"{top[t > 0].max():.2f} | {contact[0]}, {contact[1:].min()}, {contact[-1]} | {flowing} | "
+              f"{ke.min():.1e}-{ke.max():.1e} | {', '.join(f'{a:.3f}' for a, _ in force)}; "
+              f"{', '.join(f'{b:.4f}' for _, b in force)} |")
+        ax.semilogy(t[1:], rms[1:], "-", color=f"C{i}", label=label)
+        ax.semilogy(t[1:], top[1:], ":", color=f"C{i}", lw=0.8)
+    ax.set_xlabel("time after 8 s of slump [s]")
+    ax.set_ylabel("grains in contact: rms speed [mm/s] (dotted: largest)")
+    ax.set_title("the shipped deposit under drags down to below the time step", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    layer_under_drag()
+    return runs
+
+
+def _imbalance(q, over, case_over=(), split=True):
+    """The unbalanced force of the state ``q`` of ``repose_ballast_2d`` with ``case_over`` and ``over``
+    (``repose.unbalanced_force``): the median over g of the cells in contact next to a loose cell and of the
+    others (``split``), or of the cells in contact below each column's top cell in contact and of those top
+    cells."""
+    snap, acc = repose.unbalanced_force(ROOT / "examples" / "repose_ballast_2d.toml", q, list(case_over) + list(over))
+    contact, surface = repose.surface_contact(snap)
+    if not split:
+        top = contact & ~np.roll(contact, -1, axis=1)
+        return float(np.median(acc[contact & ~top])), float(np.median(acc[top]))
+    return float(np.median(acc[surface])), float(np.median(acc[contact & ~surface]))
+
+
+#: the control of ``drag_limit``: a flat layer of the shipped set, periodic along x (16 x 24 cells)
+LAYER_UNDER_DRAG = ["grid.cells=[16,24]", "grid.upper=[0.2,0.3]", "boundary.x_lower='periodic'",
+                    "boundary.x_upper='periodic'", "initial={type='body', shape='layer', height=0.2}"]
+
+
+def layer_under_drag(noise=1e-3, end=0.5):
+    """The control of ``drag_limit``: the flat layer ``LAYER_UNDER_DRAG`` at its equilibrium, its density (with
+    its distortion's volume and its grains at rest) multiplied by ``1 + noise N(0, 1)`` in the grains, then run
+    for ``end`` s under the drag of 0.05 ms: the unbalanced force of the cells in contact below the top row and
+    of the top row (``_imbalance``), printed every 0.1 s."""
+    import jax.numpy as jnp
+
+    _, q0, q = repose.layer_with_density_noise(ROOT / "examples" / "repose_ballast_2d.toml", LAYER_UNDER_DRAG, noise)
+    print(f"flat layer at equilibrium, unbalanced force below the top row, top row (median over g): "
+          f"{', '.join(f'{x:.1e}' for x in _imbalance(q0, [], LAYER_UNDER_DRAG, split=False))}")
+    sim = Simulation.from_case(ROOT / "examples" / "repose_ballast_2d.toml", LAYER_UNDER_DRAG + [
+        "preparation.damping_time=0.00005", f"preparation.until={end}", f"time.end={end}",
+        f"time.outputs={int(10 * end)}", "time.stop_kinetic_energy=1e-30"])
+    sim.initial_state = lambda: jnp.asarray(q)
+    ds = sim.run()
+    for k in range(len(ds.time)):
+        snap = ds.isel(time=k)
+        below, top = _imbalance(q if k == 0 else repose.conserved_state(sim.eq, snap), [], LAYER_UNDER_DRAG,
+                                split=False)
+        print(f"with density noise {noise:g}, {float(snap.time):.1f} s under the 0.05 ms drag: {below:.1e}, {top:.1e}")
+
+
+def _kinetic_energy(ds):
+    """The kinetic energy per unit depth [J/m] of every snapshot of a 2D dataset (the cell area left out: a ratio
+    of two of these is what is used)."""
+    return (0.5 * ds.density * (ds.velocity_x ** 2 + ds.velocity_y ** 2)).sum(("x", "y")).values
+
+
 def _slump_state_at_8s(start=None):
     """The conserved state of the shipped slump at 8 s: the checkpoint of a run to 8 s written in ``start``, else
     computed (about 7 minutes on 2 cores)."""
@@ -1210,11 +1328,8 @@ def deposit_from_rest(q8, end=1e-3):
     """The shipped slump's state ``q8`` with its velocities set to zero, run for ``end`` s: the acceleration
     over g of the cells in contact next to a loose cell and of the other cells in contact (median, 90th
     percentile, largest), printed (docs/piles.md, "The loose surface rows: memory and load")."""
-    q = np.array(q8)
-    q[1:3] = 0.0
-    s = _continued(q, [f"time.end={end}", "time.outputs=1"]).isel(time=-1)
+    s, acc = repose.unbalanced_force(ROOT / "examples" / "repose_ballast_2d.toml", q8, step=end)
     contact, surface = repose.surface_contact(s)
-    acc = np.hypot(s.velocity_x.values, s.velocity_y.values) / end / 9.81
     for label, m in (("next to a loose cell", surface), ("other", contact & ~surface)):
         print(f"from rest, {end:g} s ({s.attrs['steps']} steps): cells in contact {label} ({m.sum()}): |a|/g median "
               f"{np.median(acc[m]):.3f}, 90 % {np.percentile(acc[m], 90):.3f}, largest {acc[m].max():.3f}")
