@@ -1160,6 +1160,64 @@ def test_a_flat_layer_settles_under_a_drag_shorter_than_a_time_step():
     assert force[-1] < 5e-3 and np.all(np.diff(force) < 0), force
 
 
+def test_infinite_slope_of_the_shipped_set_is_a_static_state_under_a_drag_shorter_than_a_time_step():
+    """A flat surface on a slope has a static state of the scheme: the shipped set's infinite slope at 30 degrees
+    (``slope.inclined_simulation``, 4 x 24 cells, 0.2 m deep, with ``lateral_balance`` and
+    ``numerics.resting_weight = "stack"``), prepared for 1.5 s under a 5 ms drag, stays balanced for 0.5 s under
+    the drag shorter than a step: the median unbalanced force below its top row is below 1e-5 g and in its top row
+    (with the dust on it) below 1e-4 g, and its shear stress is ``tan 30`` of the normal one to 1e-4 (measured
+    5.6e-6 g, 1.4e-5 g, 0.577338; without ``"stack"`` the top cell and its dust, 0.059, fall along gravity at
+    0.044 g, half the dust's weight over the pair's mass: docs/piles.md, "The deposit under a drag shorter than a
+    time step")."""
+    from conftest import EXAMPLES
+    from hertzflow.analysis.slope import inclined_simulation
+
+    case = EXAMPLES / "repose_ballast_2d.toml"
+    over = ["numerics.lateral_balance=true", "numerics.resting_weight='stack'", "time.stop_kinetic_energy=1e-30"]
+
+    def build(c, o):
+        return inclined_simulation(c, 30.0, o, cells=24, height=0.2, depth=0.3, width=0.05)
+
+    sim = build(case, over + ["preparation.damping_time=0.005", "preparation.until=1.5", "time.end=1.5",
+                              "time.outputs=1"])
+    q = repose.conserved_state(sim.eq, sim.run().isel(time=-1))
+    sim = build(case, over + DRAG_BELOW_A_STEP + ["preparation.until=0.5", "time.end=0.5", "time.outputs=1"])
+    sim.initial_state = lambda: jnp.asarray(q)
+    snap, acc = repose.unbalanced_force(case, repose.conserved_state(sim.eq, sim.run().isel(time=-1)), over,
+                                        build=build)
+    contact = snap.pressure.values > 0.0
+    top = contact & ~np.roll(contact, -1, axis=1)
+    assert np.median(acc[contact & ~top]) < 1e-5 and np.median(acc[top]) < 1e-4
+    ratio = -snap.stress_xy.values[:, 2:14] / snap.stress_yy.values[:, 2:14]
+    np.testing.assert_allclose(ratio, np.tan(np.radians(30.0)), rtol=1e-4)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="measured (2026-12-25): the 30 degree heap of the shipped set (with the lateral "
+                   "balance, 'stack' and lateral_walls) creeps at 0.11 mm/s at 3 s; under the drag shorter than a step "
+                   "the median unbalanced force of its cells in contact away from its staircase surface grows from "
+                   "0.0034 g to 0.09 g in 0.5 s, where the infinite slope at the same angle stays at 6e-6 g "
+                   "(docs/piles.md, 'The deposit under a drag shorter than a time step')")
+def test_heap_below_the_shipped_sets_angle_settles_under_a_drag_shorter_than_a_time_step(tmp_path):
+    """A 30 degree heap of the shipped set (9 degrees below its slump's angle) with the balanced faces' static-state
+    options, run for 3 s and continued for 0.5 s under the drag shorter than a step, settles as the infinite slope
+    at 30 degrees does: the median unbalanced force of its cells in contact not next to a loose cell is below
+    1e-3 g at the end (about 1.5 minutes here)."""
+    from conftest import EXAMPLES
+
+    case = EXAMPLES / "repose_ballast_2d.toml"
+    heap = ['initial.shape="heap"', "initial.angle=30.0", "initial.height=0.2", "numerics.lateral_balance=true",
+            "numerics.resting_weight='stack'", "numerics.lateral_walls=true"]
+    Simulation.from_case(case, heap + ["time.end=3.0", "time.outputs=3"]).run(output=tmp_path)
+    q = np.load(tmp_path / "repose_ballast_2d.checkpoint.npz")["q"]
+    sim = Simulation.from_case(case, heap + DRAG_BELOW_A_STEP + ["preparation.until=0.5", "time.end=0.5",
+                                                                 "time.outputs=1"])
+    sim.initial_state = lambda: jnp.asarray(q)
+    snap, acc = repose.unbalanced_force(case, repose.conserved_state(sim.eq, sim.run().isel(time=-1)), heap)
+    contact, surface = repose.surface_contact(snap)
+    assert np.median(acc[contact & ~surface]) < 1e-3
+
+
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="measured (2026-12-25): under the drag shorter than a step, with the lateral "
                    "balance, numerics.resting_weight = 'stack' and lateral_walls, the median unbalanced force of the "
@@ -1170,7 +1228,7 @@ def test_a_flat_layer_settles_under_a_drag_shorter_than_a_time_step():
 def test_shipped_deposit_settles_under_a_drag_shorter_than_a_time_step(tmp_path):
     """The shipped set's slump at 8 s, continued for 0.5 s under the drag of the flat layer's test above (with the
     static-state options of the balanced faces), settles as the layer does: the median unbalanced force of its
-    cells in contact not next to a loose cell falls below its value at 8 s (about 8 minutes here)."""
+    cells in contact not next to a loose cell falls below its value at 8 s (about 5 minutes here)."""
     from conftest import EXAMPLES
 
     case = EXAMPLES / "repose_ballast_2d.toml"

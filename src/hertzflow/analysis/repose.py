@@ -186,18 +186,19 @@ def conserved_state(eq, snap):
     return np.stack([entry(n) for n in eq.conserved_names])
 
 
-def unbalanced_force(case, q, overrides=(), step=1.3e-4):
+def unbalanced_force(case, q, overrides=(), step=1.3e-4, build=None):
     """The unbalanced force of the state ``q`` of ``case`` (2D granular, with ``overrides``): its velocities set
     to zero and run for ``step`` s (about a step of the shipped deposit), ``|u| / (step |g|)`` per cell.  Returns
     the snapshot after it (pressure, contact) and that acceleration over g (docs/piles.md, "The deposit under a
-    drag shorter than a time step")."""
+    drag shorter than a time step").  ``build(case, overrides)``: the simulation's constructor (default
+    ``Simulation.from_case``; ``slope.inclined_simulation`` for a slope)."""
     import jax.numpy as jnp
 
     from ..simulation import Simulation
 
-    sim = Simulation.from_case(case, list(overrides) + [f"time.end={step}", "time.outputs=1",
-                                                         "time.stop_kinetic_energy=1e-30",
-                                                         "preparation.damping_time=0", "preparation.until=0"])
+    build = Simulation.from_case if build is None else build
+    sim = build(case, list(overrides) + [f"time.end={step}", "time.outputs=1", "time.stop_kinetic_energy=1e-30",
+                                         "preparation.damping_time=0", "preparation.until=0"])
     q = np.array(q)
     q[1:1 + sim.eq.dim] = 0.0
     sim.initial_state = lambda: jnp.asarray(q)

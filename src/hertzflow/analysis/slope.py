@@ -19,22 +19,36 @@ import numpy as np
 def inclined_layer(case: dict, theta: float, overrides=(), end=0.3, outputs=15, cells=16, height=0.3, depth=0.4):
     """Run ``case`` (a granular case dict: its material, numerics, relaxation and floor) as a layer of
     ``height`` on a slope of ``theta`` degrees; returns the result dataset."""
-    import jax.numpy as jnp
+    return inclined_simulation(case, theta, [f"time.end={end}", f"time.outputs={outputs}", *overrides], cells, height,
+                               depth).run()
 
+
+def inclined_simulation(case, theta: float, overrides=(), cells=16, height=0.3, depth=0.4, width=None):
+    """The simulation of :func:`inclined_layer` (``case``: a granular case dict or file), not run: a layer of
+    ``height`` on 4 x ``cells`` cells over ``width`` (default ``depth / 4``) x ``depth``, periodic along the
+    slope, built with gravity along -y (the body's hydrostatics) and then tilted by ``theta`` degrees."""
+    from ..io.config import read_case
     from ..simulation import Simulation
 
-    case = copy.deepcopy(case)
+    case = copy.deepcopy(case) if isinstance(case, dict) else read_case(case)
     for key in ("study", "piles"):
         case.pop(key, None)
-    case.update(grid=dict(lower=[0.0, 0.0], upper=[depth / 4, depth], cells=[4, cells]),
-                time=dict(end=end, outputs=outputs), initial=dict(type="body", shape="layer", height=height),
+    case.update(grid=dict(lower=[0.0, 0.0], upper=[depth / 4 if width is None else width, depth], cells=[4, cells]),
+                time=dict(end=0.3, outputs=15), initial=dict(type="body", shape="layer", height=height),
                 physics=dict(gravity=[0.0, -9.81]))
     case.setdefault("boundary", {}).update(x_lower="periodic", x_upper="periodic")
     case.setdefault("output", {})["exact"] = False
-    sim = Simulation.from_case(case, list(overrides))  # built with gravity along -y (the body's hydrostatics)
+    sim = Simulation.from_case(case, list(overrides))
+    object.__setattr__(sim, "eq", dataclasses.replace(sim.eq, gravity=tilted_gravity(theta, sim.dtype)))
+    return sim
+
+
+def tilted_gravity(theta: float, dtype=None):
+    """Gravity ``9.81 (sin theta, -cos theta)`` m/s2 of a slope of ``theta`` degrees, as the equation's tuple."""
+    import jax.numpy as jnp
+
     g = 9.81 * np.array([np.sin(np.radians(theta)), -np.cos(np.radians(theta))])
-    object.__setattr__(sim, "eq", dataclasses.replace(sim.eq, gravity=tuple(jnp.asarray(v, sim.dtype) for v in g)))
-    return sim.run()
+    return tuple(jnp.asarray(v, dtype) for v in g)
 
 
 def history(ds, row: int) -> dict:
