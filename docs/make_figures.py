@@ -70,6 +70,7 @@ def main():
     resting_weight(FIG / "resting_weight.png")
     surface_flips()
     drag_limit(FIG / "drag_limit.png")
+    slope_and_heap_under_drag()
     collapse_shipped_set(FIG / "collapse_shipped_set.png")
     heaps_on_slump_faces(FIG / "heaps_on_slump_faces.png")
     heaps_first_order(FIG / "heaps_first_order.png")
@@ -1280,6 +1281,56 @@ def layer_under_drag(noise=1e-3, end=0.5):
         below, top = _imbalance(q if k == 0 else repose.conserved_state(sim.eq, snap), [], LAYER_UNDER_DRAG,
                                 split=False)
         print(f"with density noise {noise:g}, {float(snap.time):.1f} s under the 0.05 ms drag: {below:.1e}, {top:.1e}")
+
+
+def slope_and_heap_under_drag(angle=30.0):
+    """The same material, options and angle with a flat surface and with a staircase one: the infinite slope of
+    ``angle`` degrees (``slope.inclined_simulation``: 4 x 24 cells, 0.2 m deep, the shipped set with
+    ``lateral_balance``, with and without ``numerics.resting_weight = "stack"``), prepared for 1.5 s under a 5 ms
+    drag, and the heap of ``angle`` degrees (96 x 24, with ``lateral_balance``, ``"stack"`` and
+    ``lateral_walls``) run for 3 s; each then continued for 0.5 s under the 0.05 ms drag, its unbalanced force
+    printed every 0.1 s (docs/piles.md, "The deposit under a drag shorter than a time step"; about 5 minutes)."""
+    import jax.numpy as jnp
+
+    from hertzflow.analysis import slope as slope_analysis
+
+    case = ROOT / "examples" / "repose_ballast_2d.toml"
+    frozen = ["preparation.damping_time=0.00005", "preparation.until=0.5", "time.end=0.5", "time.outputs=5",
+              "time.stop_kinetic_energy=1e-30"]
+
+    def build(c, over):
+        return slope_analysis.inclined_simulation(c, angle, over, cells=24, height=0.2, depth=0.3, width=0.05)
+
+    for stack in ([], ["numerics.resting_weight='stack'"]):
+        over = ["numerics.lateral_balance=true", "time.stop_kinetic_energy=1e-30"] + stack
+        sim = build(case, over + ["preparation.damping_time=0.005", "preparation.until=1.5", "time.end=1.5",
+                                  "time.outputs=3"])
+        q = repose.conserved_state(sim.eq, sim.run().isel(time=-1))
+        sim = build(case, over + frozen)
+        sim.initial_state = lambda: jnp.asarray(q)
+        ds = sim.run()
+        for k in range(len(ds.time)):
+            snap, acc = repose.unbalanced_force(case, repose.conserved_state(sim.eq, ds.isel(time=k)), over,
+                                                build=build)
+            contact = snap.pressure.values > 0.0
+            top = contact & ~np.roll(contact, -1, axis=1)
+            ratio = -float(snap.stress_xy.values[0, 5] / snap.stress_yy.values[0, 5])
+            mode = stack[0].split('=')[1] if stack else "'shared'"
+            print(f"{angle:g} degree slope, resting_weight {mode}, {float(ds.time[k]):.1f} s under the 0.05 ms drag: "
+                  f"unbalanced force below the top row {np.median(acc[contact & ~top]):.1e} g, top row "
+                  f"{np.median(acc[top]):.1e} g; tau/sigma_yy at row 5 {ratio:.6f} (tan {np.tan(np.radians(angle)):.6f})")
+    options = ["numerics.lateral_balance=true", "numerics.resting_weight='stack'", "numerics.lateral_walls=true"]
+    heap = ['initial.shape="heap"', f"initial.angle={angle}", "initial.height=0.2"] + options
+    with tempfile.TemporaryDirectory() as tmp:
+        run(case, heap + ["time.end=3", "time.outputs=6"], output=tmp)
+        q = np.load(Path(tmp) / "repose_ballast_2d.checkpoint.npz")["q"]
+    sim = Simulation.from_case(case, heap + frozen)
+    sim.initial_state = lambda: jnp.asarray(q)
+    ds = sim.run()
+    for k in range(len(ds.time)):
+        print(f"{angle:g} degree heap at 3 s, {float(ds.time[k]):.1f} s under the 0.05 ms drag: unbalanced force "
+              f"next to a loose cell, other cells in contact (median over g): "
+              f"{', '.join(f'{x:.4f}' for x in _imbalance(repose.conserved_state(sim.eq, ds.isel(time=k)), heap))}")
 
 
 def _kinetic_energy(ds):
