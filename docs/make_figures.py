@@ -1324,6 +1324,8 @@ def slope_and_heap_under_drag(angle=30.0):
     with tempfile.TemporaryDirectory() as tmp:
         run(case, heap + ["time.end=3", "time.outputs=6"], output=tmp)
         q = np.load(Path(tmp) / "repose_ballast_2d.checkpoint.npz")["q"]
+    snap, acc = repose.unbalanced_force(case, q, heap)
+    _surface_classes(snap, acc, f"{angle:g} degree heap at 3 s")
     sim = Simulation.from_case(case, heap + frozen)
     sim.initial_state = lambda: jnp.asarray(q)
     ds = sim.run()
@@ -1331,6 +1333,25 @@ def slope_and_heap_under_drag(angle=30.0):
         print(f"{angle:g} degree heap at 3 s, {float(ds.time[k]):.1f} s under the 0.05 ms drag: unbalanced force "
               f"next to a loose cell, other cells in contact (median over g): "
               f"{', '.join(f'{x:.4f}' for x in _imbalance(repose.conserved_state(sim.eq, ds.isel(time=k)), heap))}")
+
+
+def _surface_classes(snap, acc, label):
+    """Print, for the cells in contact of a 2D deposit snapshot with its pile axis on a wall at x = 0: those with
+    a free face along x only, along y (above) only, both (staircase corners), and none (the bulk), their number,
+    median unbalanced force ``acc`` over g, stress ratio ``q/p`` and pressure."""
+    c = snap.pressure.values > 0.0
+    pad = np.pad(c, 1, constant_values=False)
+    free_x = c & (~pad[2:, 1:-1] | ~pad[:-2, 1:-1])
+    free_x[0] = c[0] & ~c[1]  # x = 0 is the symmetry wall, not a free face
+    free_y = c & ~pad[1:-1, 2:]
+    sxx, syy, sxy = snap.stress_xx.values, snap.stress_yy.values, snap.stress_xy.values
+    p = -0.5 * (sxx + syy)
+    ratio = np.hypot(0.5 * (sxx - syy), sxy) / np.where(p > 0.0, p, np.inf)
+    for name, m in (("free along x only", free_x & ~free_y), ("free above only", free_y & ~free_x),
+                    ("corners", free_x & free_y), ("bulk", c & ~free_x & ~free_y)):
+        if m.any():
+            print(f"{label}, {name} ({m.sum()}): unbalanced force {np.median(acc[m]):.4f} g, q/p {np.median(ratio[m]):.3f},"
+                  f" pressure {np.median(p[m]):.0f} Pa (medians)")
 
 
 def _kinetic_energy(ds):
