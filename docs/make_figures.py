@@ -1268,7 +1268,7 @@ def layer_under_drag(noise=1e-3, end=0.5):
     of the top row (``_imbalance``), printed every 0.1 s."""
     import jax.numpy as jnp
 
-    _, q0, q = repose.layer_with_density_noise(ROOT / "examples" / "repose_ballast_2d.toml", LAYER_UNDER_DRAG, noise)
+    q0, q = repose.layer_with_density_noise(ROOT / "examples" / "repose_ballast_2d.toml", LAYER_UNDER_DRAG, noise)
     print(f"flat layer at equilibrium, unbalanced force below the top row, top row (median over g): "
           f"{', '.join(f'{x:.1e}' for x in _imbalance(q0, [], LAYER_UNDER_DRAG, split=False))}")
     sim = Simulation.from_case(ROOT / "examples" / "repose_ballast_2d.toml", LAYER_UNDER_DRAG + [

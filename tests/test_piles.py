@@ -1142,7 +1142,7 @@ def test_a_flat_layer_settles_under_a_drag_shorter_than_a_time_step():
     case = EXAMPLES / "repose_ballast_2d.toml"
     layer = ["grid.cells=[16,24]", "grid.upper=[0.2,0.3]", "boundary.x_lower='periodic'",
              "boundary.x_upper='periodic'", "initial={type='body', shape='layer', height=0.2}"]
-    sim, q0, q = repose.layer_with_density_noise(case, layer)
+    q0, q = repose.layer_with_density_noise(case, layer)
 
     def below_top(state):
         snap, acc = repose.unbalanced_force(case, state, layer)

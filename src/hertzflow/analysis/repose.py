@@ -210,7 +210,7 @@ def unbalanced_force(case, q, overrides=(), step=1.3e-4, build=None):
 def layer_with_density_noise(case, overrides=(), noise=1e-3, seed=0):
     """A 2D granular ``case`` (with ``overrides``, a flat layer) at its initial equilibrium, and the same with the
     density of its grains (above ``alpha_c0/2``) multiplied by ``1 + noise N(0, 1)``, its distortion's volume and
-    grains at rest with it (``det A`` and ``rho m`` follow ``rho``): returns ``(sim, q_equilibrium, q_noisy)``, the
+    grains at rest with it (``det A`` and ``rho m`` follow ``rho``): returns ``(q_equilibrium, q_noisy)``, the
     control of docs/piles.md, "The deposit under a drag shorter than a time step"."""
     from ..simulation import Simulation
 
@@ -227,7 +227,7 @@ def layer_with_density_noise(case, overrides=(), noise=1e-3, seed=0):
     for name in ("elastic_density", "rest_density"):
         if name in eq.conserved_names:
             scale[eq.conserved_names.index(name)] = f
-    return sim, q0, q0 * scale
+    return q0, q0 * scale
 
 
 def kinetic_energy_left(ds, level, cell_volume, time=-1) -> dict:

@@ -27,6 +27,8 @@ def inclined_simulation(case, theta: float, overrides=(), cells=16, height=0.3, 
     """The simulation of :func:`inclined_layer` (``case``: a granular case dict or file), not run: a layer of
     ``height`` on 4 x ``cells`` cells over ``width`` (default ``depth / 4``) x ``depth``, periodic along the
     slope, built with gravity along -y (the body's hydrostatics) and then tilted by ``theta`` degrees."""
+    import jax.numpy as jnp
+
     from ..io.config import read_case
     from ..simulation import Simulation
 
@@ -39,16 +41,9 @@ def inclined_simulation(case, theta: float, overrides=(), cells=16, height=0.3, 
     case.setdefault("boundary", {}).update(x_lower="periodic", x_upper="periodic")
     case.setdefault("output", {})["exact"] = False
     sim = Simulation.from_case(case, list(overrides))
-    object.__setattr__(sim, "eq", dataclasses.replace(sim.eq, gravity=tilted_gravity(theta, sim.dtype)))
-    return sim
-
-
-def tilted_gravity(theta: float, dtype=None):
-    """Gravity ``9.81 (sin theta, -cos theta)`` m/s2 of a slope of ``theta`` degrees, as the equation's tuple."""
-    import jax.numpy as jnp
-
     g = 9.81 * np.array([np.sin(np.radians(theta)), -np.cos(np.radians(theta))])
-    return tuple(jnp.asarray(v, dtype) for v in g)
+    object.__setattr__(sim, "eq", dataclasses.replace(sim.eq, gravity=tuple(jnp.asarray(v, sim.dtype) for v in g)))
+    return sim
 
 
 def history(ds, row: int) -> dict:
