@@ -1283,13 +1283,14 @@ def layer_under_drag(noise=1e-3, end=0.5):
         print(f"with density noise {noise:g}, {float(snap.time):.1f} s under the 0.05 ms drag: {below:.1e}, {top:.1e}")
 
 
-def slope_and_heap_under_drag(angle=30.0):
+def slope_and_heap_under_drag(angle=30.0, heap_cells=None):
     """The same material, options and angle with a flat surface and with a staircase one: the infinite slope of
     ``angle`` degrees (``slope.inclined_simulation``: 4 x 24 cells, 0.2 m deep, the shipped set with
     ``lateral_balance``, with and without ``numerics.resting_weight = "stack"``), prepared for 1.5 s under a 5 ms
     drag, and the heap of ``angle`` degrees (96 x 24, with ``lateral_balance``, ``"stack"`` and
     ``lateral_walls``) run for 3 s; each then continued for 0.5 s under the 0.05 ms drag, its unbalanced force
-    printed every 0.1 s (docs/piles.md, "The deposit under a drag shorter than a time step"; about 5 minutes)."""
+    printed every 0.1 s (docs/piles.md, "The deposit under a drag shorter than a time step"; about 5 minutes).
+    ``heap_cells``: the heap's grid instead, ``"192,48"`` for the finer one of the docs (10 minutes more)."""
     import jax.numpy as jnp
 
     from hertzflow.analysis import slope as slope_analysis
@@ -1321,6 +1322,7 @@ def slope_and_heap_under_drag(angle=30.0):
                   f"{np.median(acc[top]):.1e} g; tau/sigma_yy at row 5 {ratio:.6f} (tan {np.tan(np.radians(angle)):.6f})")
     options = ["numerics.lateral_balance=true", "numerics.resting_weight='stack'", "numerics.lateral_walls=true"]
     heap = ['initial.shape="heap"', f"initial.angle={angle}", "initial.height=0.2"] + options
+    heap += [f"grid.cells=[{heap_cells}]"] if heap_cells else []
     with tempfile.TemporaryDirectory() as tmp:
         run(case, heap + ["time.end=3", "time.outputs=6"], output=tmp)
         q = np.load(Path(tmp) / "repose_ballast_2d.checkpoint.npz")["q"]
