@@ -1251,7 +1251,7 @@ def _imbalance(q, over, case_over=(), split=True):
     snap, acc = repose.unbalanced_force(ROOT / "examples" / "repose_ballast_2d.toml", q, list(case_over) + list(over))
     contact, surface = repose.surface_contact(snap)
     if not split:
-        top = contact & ~np.roll(contact, -1, axis=1)
+        top = repose.column_tops(contact)
         return float(np.median(acc[contact & ~top])), float(np.median(acc[top]))
     return float(np.median(acc[surface])), float(np.median(acc[contact & ~surface]))
 
@@ -1266,19 +1266,15 @@ def layer_under_drag(noise=1e-3, end=0.5):
     its distortion's volume and its grains at rest) multiplied by ``1 + noise N(0, 1)`` in the grains, then run
     for ``end`` s under the drag of 0.05 ms: the unbalanced force of the cells in contact below the top row and
     of the top row (``_imbalance``), printed every 0.1 s."""
-    import jax.numpy as jnp
-
     q0, q = repose.layer_with_density_noise(ROOT / "examples" / "repose_ballast_2d.toml", LAYER_UNDER_DRAG, noise)
     print(f"flat layer at equilibrium, unbalanced force below the top row, top row (median over g): "
           f"{', '.join(f'{x:.1e}' for x in _imbalance(q0, [], LAYER_UNDER_DRAG, split=False))}")
-    sim = Simulation.from_case(ROOT / "examples" / "repose_ballast_2d.toml", LAYER_UNDER_DRAG + [
+    ds, eq = repose.run_from(ROOT / "examples" / "repose_ballast_2d.toml", q, LAYER_UNDER_DRAG + [
         "preparation.damping_time=0.00005", f"preparation.until={end}", f"time.end={end}",
         f"time.outputs={int(10 * end)}", "time.stop_kinetic_energy=1e-30"])
-    sim.initial_state = lambda: jnp.asarray(q)
-    ds = sim.run()
     for k in range(len(ds.time)):
         snap = ds.isel(time=k)
-        below, top = _imbalance(q if k == 0 else repose.conserved_state(sim.eq, snap), [], LAYER_UNDER_DRAG,
+        below, top = _imbalance(q if k == 0 else repose.conserved_state(eq, snap), [], LAYER_UNDER_DRAG,
                                 split=False)
         print(f"with density noise {noise:g}, {float(snap.time):.1f} s under the 0.05 ms drag: {below:.1e}, {top:.1e}")
 
@@ -1291,8 +1287,6 @@ def slope_and_heap_under_drag(angle=30.0, heap_cells=None):
     ``lateral_walls``) run for 3 s; each then continued for 0.5 s under the 0.05 ms drag, its unbalanced force
     printed every 0.1 s (docs/piles.md, "The deposit under a drag shorter than a time step"; about 5 minutes).
     ``heap_cells``: the heap's grid instead, ``"192,48"`` for the finer one of the docs (10 minutes more)."""
-    import jax.numpy as jnp
-
     from hertzflow.analysis import slope as slope_analysis
 
     case = ROOT / "examples" / "repose_ballast_2d.toml"
@@ -1307,14 +1301,11 @@ def slope_and_heap_under_drag(angle=30.0, heap_cells=None):
         sim = build(case, over + ["preparation.damping_time=0.005", "preparation.until=1.5", "time.end=1.5",
                                   "time.outputs=3"])
         q = repose.conserved_state(sim.eq, sim.run().isel(time=-1))
-        sim = build(case, over + frozen)
-        sim.initial_state = lambda: jnp.asarray(q)
-        ds = sim.run()
+        ds, eq = repose.run_from(case, q, over + frozen, build)
         for k in range(len(ds.time)):
-            snap, acc = repose.unbalanced_force(case, repose.conserved_state(sim.eq, ds.isel(time=k)), over,
-                                                build=build)
+            snap, acc = repose.unbalanced_force(case, repose.conserved_state(eq, ds.isel(time=k)), over, build=build)
             contact = snap.pressure.values > 0.0
-            top = contact & ~np.roll(contact, -1, axis=1)
+            top = repose.column_tops(contact)
             ratio = -float(snap.stress_xy.values[0, 5] / snap.stress_yy.values[0, 5])
             mode = stack[0].split('=')[1] if stack else "'shared'"
             print(f"{angle:g} degree slope, resting_weight {mode}, {float(ds.time[k]):.1f} s under the 0.05 ms drag: "
@@ -1328,13 +1319,11 @@ def slope_and_heap_under_drag(angle=30.0, heap_cells=None):
         q = np.load(Path(tmp) / "repose_ballast_2d.checkpoint.npz")["q"]
     snap, acc = repose.unbalanced_force(case, q, heap)
     _surface_classes(snap, acc, f"{angle:g} degree heap at 3 s")
-    sim = Simulation.from_case(case, heap + frozen)
-    sim.initial_state = lambda: jnp.asarray(q)
-    ds = sim.run()
+    ds, eq = repose.run_from(case, q, heap + frozen)
     for k in range(len(ds.time)):
         print(f"{angle:g} degree heap at 3 s, {float(ds.time[k]):.1f} s under the 0.05 ms drag: unbalanced force "
               f"next to a loose cell, other cells in contact (median over g): "
-              f"{', '.join(f'{x:.4f}' for x in _imbalance(repose.conserved_state(sim.eq, ds.isel(time=k)), heap))}")
+              f"{', '.join(f'{x:.4f}' for x in _imbalance(repose.conserved_state(eq, ds.isel(time=k)), heap))}")
 
 
 def _surface_classes(snap, acc, label):
@@ -1375,13 +1364,7 @@ def _slump_state_at_8s(start=None):
 def _continued(q, over):
     """``examples/repose_ballast_2d.toml`` with the overrides ``over`` (and no settling stop), started from the
     state ``q`` instead of its initial state: its dataset."""
-    import jax.numpy as jnp
-
-    from hertzflow.simulation import Simulation
-
-    sim = Simulation.from_case(ROOT / "examples" / "repose_ballast_2d.toml", over + ["time.stop_kinetic_energy=1e-30"])
-    sim.initial_state = lambda: jnp.asarray(q)
-    return sim.run()
+    return repose.run_from(ROOT / "examples" / "repose_ballast_2d.toml", q, over + ["time.stop_kinetic_energy=1e-30"])[0]
 
 
 def _surface_share(ds, times):

@@ -1147,16 +1147,14 @@ def test_a_flat_layer_settles_under_a_drag_shorter_than_a_time_step():
     def below_top(state):
         snap, acc = repose.unbalanced_force(case, state, layer)
         contact = snap.pressure.values > 0.0
-        return float(np.median(acc[contact & np.roll(contact, -1, axis=1)]))
+        return float(np.median(acc[contact & ~repose.column_tops(contact)]))
 
     assert below_top(q0) < 1e-5
     start = below_top(q)
     assert start > 1.0
-    sim = Simulation.from_case(case, layer + DRAG_BELOW_A_STEP + ["preparation.until=0.5", "time.end=0.5",
-                                                                  "time.outputs=5"])
-    sim.initial_state = lambda: jnp.asarray(q)
-    ds = sim.run()
-    force = [below_top(repose.conserved_state(sim.eq, ds.isel(time=k))) for k in (2, 3, 4, 5)]
+    ds, eq = repose.run_from(case, q, layer + DRAG_BELOW_A_STEP + ["preparation.until=0.5", "time.end=0.5",
+                                                                   "time.outputs=5"])
+    force = [below_top(repose.conserved_state(eq, ds.isel(time=k))) for k in (2, 3, 4, 5)]
     assert force[-1] < 5e-3 and np.all(np.diff(force) < 0), force
 
 
@@ -1181,12 +1179,11 @@ def test_infinite_slope_of_the_shipped_set_is_a_static_state_under_a_drag_shorte
     sim = build(case, over + ["preparation.damping_time=0.005", "preparation.until=1.5", "time.end=1.5",
                               "time.outputs=1"])
     q = repose.conserved_state(sim.eq, sim.run().isel(time=-1))
-    sim = build(case, over + DRAG_BELOW_A_STEP + ["preparation.until=0.5", "time.end=0.5", "time.outputs=1"])
-    sim.initial_state = lambda: jnp.asarray(q)
-    snap, acc = repose.unbalanced_force(case, repose.conserved_state(sim.eq, sim.run().isel(time=-1)), over,
-                                        build=build)
+    ds, eq = repose.run_from(case, q, over + DRAG_BELOW_A_STEP + ["preparation.until=0.5", "time.end=0.5",
+                                                                  "time.outputs=1"], build)
+    snap, acc = repose.unbalanced_force(case, repose.conserved_state(eq, ds.isel(time=-1)), over, build=build)
     contact = snap.pressure.values > 0.0
-    top = contact & ~np.roll(contact, -1, axis=1)
+    top = repose.column_tops(contact)
     assert np.median(acc[contact & ~top]) < 1e-5 and np.median(acc[top]) < 1e-4
     ratio = -snap.stress_xy.values[:, 2:14] / snap.stress_yy.values[:, 2:14]
     np.testing.assert_allclose(ratio, np.tan(np.radians(30.0)), rtol=1e-4)
@@ -1210,10 +1207,9 @@ def test_heap_below_the_shipped_sets_angle_settles_under_a_drag_shorter_than_a_t
             "numerics.resting_weight='stack'", "numerics.lateral_walls=true"]
     Simulation.from_case(case, heap + ["time.end=3.0", "time.outputs=3"]).run(output=tmp_path)
     q = np.load(tmp_path / "repose_ballast_2d.checkpoint.npz")["q"]
-    sim = Simulation.from_case(case, heap + DRAG_BELOW_A_STEP + ["preparation.until=0.5", "time.end=0.5",
-                                                                 "time.outputs=1"])
-    sim.initial_state = lambda: jnp.asarray(q)
-    snap, acc = repose.unbalanced_force(case, repose.conserved_state(sim.eq, sim.run().isel(time=-1)), heap)
+    ds, eq = repose.run_from(case, q, heap + DRAG_BELOW_A_STEP + ["preparation.until=0.5", "time.end=0.5",
+                                                                  "time.outputs=1"])
+    snap, acc = repose.unbalanced_force(case, repose.conserved_state(eq, ds.isel(time=-1)), heap)
     contact, surface = repose.surface_contact(snap)
     assert np.median(acc[contact & ~surface]) < 1e-3
 
@@ -1241,11 +1237,9 @@ def test_shipped_deposit_settles_under_a_drag_shorter_than_a_time_step(tmp_path)
         contact, surface = repose.surface_contact(snap)
         return float(np.median(acc[contact & ~surface]))
 
-    sim = Simulation.from_case(case, options + DRAG_BELOW_A_STEP + ["preparation.until=0.5", "time.end=0.5",
-                                                                    "time.outputs=5"])
-    sim.initial_state = lambda: jnp.asarray(q8)
-    ds = sim.run()
-    start, end = away_from_surface(q8), away_from_surface(repose.conserved_state(sim.eq, ds.isel(time=-1)))
+    ds, eq = repose.run_from(case, q8, options + DRAG_BELOW_A_STEP + ["preparation.until=0.5", "time.end=0.5",
+                                                                      "time.outputs=5"])
+    start, end = away_from_surface(q8), away_from_surface(repose.conserved_state(eq, ds.isel(time=-1)))
     assert end < start, (start, end)
 
 

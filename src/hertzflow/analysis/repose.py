@@ -186,25 +186,39 @@ def conserved_state(eq, snap):
     return np.stack([entry(n) for n in eq.conserved_names])
 
 
-def unbalanced_force(case, q, overrides=(), step=1.3e-4, build=None):
-    """The unbalanced force of the state ``q`` of ``case`` (2D granular, with ``overrides``): its velocities set
-    to zero and run for ``step`` s (about a step of the shipped deposit), ``|u| / (step |g|)`` per cell.  Returns
-    the snapshot after it (pressure, contact) and that acceleration over g (docs/piles.md, "The deposit under a
-    drag shorter than a time step").  ``build(case, overrides)``: the simulation's constructor (default
-    ``Simulation.from_case``; ``slope.inclined_simulation`` for a slope)."""
+def run_from(case, q, overrides=(), build=None):
+    """``case`` with ``overrides`` run from the conserved state ``q`` instead of its initial state; ``build(case,
+    overrides)``: the simulation's constructor (default ``Simulation.from_case``; ``slope.inclined_simulation``
+    for a slope).  Returns ``(dataset, equation)``."""
     import jax.numpy as jnp
 
     from ..simulation import Simulation
 
-    build = Simulation.from_case if build is None else build
-    sim = build(case, list(overrides) + [f"time.end={step}", "time.outputs=1", "time.stop_kinetic_energy=1e-30",
-                                         "preparation.damping_time=0", "preparation.until=0"])
-    q = np.array(q)
-    q[1:1 + sim.eq.dim] = 0.0
+    sim = (Simulation.from_case if build is None else build)(case, list(overrides))
+    q = np.asarray(q)
     sim.initial_state = lambda: jnp.asarray(q)
-    snap = sim.run().isel(time=-1)
-    speed = np.sqrt(sum(snap[f"velocity_{a}"].values ** 2 for a in "xyz"[:sim.eq.dim]))
-    return snap, speed / float(snap.time) / float(np.linalg.norm(sim.eq.gravity))
+    return sim.run(), sim.eq
+
+
+def column_tops(contact):
+    """The cells in contact of a 2D mask (x, y) whose upper neighbour along y is not in contact: each run's top."""
+    return contact & ~np.roll(contact, -1, axis=1)
+
+
+def unbalanced_force(case, q, overrides=(), step=1.3e-4, build=None):
+    """The unbalanced force of the state ``q`` of ``case`` (2D granular, with ``overrides``): its velocities set
+    to zero and run for ``step`` s (about a step of the shipped deposit), ``|u| / (step |g|)`` per cell.  Returns
+    the snapshot after it (pressure, contact) and that acceleration over g (docs/piles.md, "The deposit under a
+    drag shorter than a time step").  ``build``: as for ``run_from``."""
+    q = np.array(q)
+    dim = q.ndim - 1
+    q[1:1 + dim] = 0.0
+    ds, eq = run_from(case, q, list(overrides) + [f"time.end={step}", "time.outputs=1",
+                                                  "time.stop_kinetic_energy=1e-30", "preparation.damping_time=0",
+                                                  "preparation.until=0"], build)
+    snap = ds.isel(time=-1)
+    speed = np.sqrt(sum(snap[f"velocity_{a}"].values ** 2 for a in "xyz"[:dim]))
+    return snap, speed / float(snap.time) / float(np.linalg.norm(eq.gravity))
 
 
 def layer_with_density_noise(case, overrides=(), noise=1e-3, seed=0):
