@@ -39,6 +39,8 @@ BAD = [
     ("numerics.curl_cleaning=0.1", "numerics.curl_cleaning = 0.1: cleans the distortion of the granular model in 2D"),
     ("numerics.traction_dissipation=1.5", "numerics.traction_dissipation = 1.5"),
     ("numerics.traction_dissipation=0.1", "numerics.traction_dissipation = 0.1: weighs the traction jump of the acoustic"),
+    ("numerics.static_band=-0.5", "numerics.static_band = -0.5"),
+    ("numerics.static_band=0.5", "numerics.static_band = 0.5: a dead band of the balanced faces' traction jump"),
 ]
 
 

@@ -764,6 +764,31 @@ def test_acoustic_flux_traction_dissipation_weighs_the_traction_jump_of_the_face
     np.testing.assert_allclose(f[1:3], one[1:3], rtol=1e-12)  # at rest: -t*, whatever theta
 
 
+def test_acoustic_flux_dead_band_rests_a_face_within_it_and_shortens_a_larger_jump():
+    """``numerics.static_band``: a face between two states at rest whose traction jump (beyond the static
+    balance) is shorter than the band ``b`` has no face velocity: no mass, momentum transport or distortion
+    crosses, and the traction is the mean of the two sides, as without the band.  Beyond it the face velocity
+    sees the jump shortened by ``b`` along itself, ``j (1 - b/|j|)``: the jump-driven part of the flux scales by
+    ``1 - b/|j|`` in every component; ``b = 0`` is the flux without the band, to the last bit."""
+    from hertzflow.numerics.fluxes import FLUXES
+
+    eq = Hyperelastic(material=granular(), gravity=(0.0, 0.0), dim=2)
+    AL, AR = np.array([[1.02, 0.03], [0.01, 0.99]]), np.array([[1.005, -0.01], [0.0, 1.0]])
+    ql, qr = (_state(eq, 0.6 * np.linalg.det(A), A)[:, None] for A in (AL, AR))
+    jump = _traction_x(eq, 0.6 * np.linalg.det(AR), AR) - _traction_x(eq, 0.6 * np.linalg.det(AL), AL)
+    size = float(np.hypot(*jump))
+    one = np.asarray(FLUXES["acoustic"](eq, ql, qr, 0))[:, 0]
+    np.testing.assert_array_equal(np.asarray(FLUXES["acoustic"](eq, ql, qr, 0, band=jnp.zeros(1)))[:, 0], one)
+    assert np.all(np.abs(one[[0, 3, 5]]) > 0.0)  # mass, and the column of A along x
+    for b in (0.999 * size, 0.3 * size):
+        f = np.asarray(FLUXES["acoustic"](eq, ql, qr, 0, band=jnp.full(1, b)))[:, 0]
+        np.testing.assert_allclose(f[1:3], one[1:3], rtol=1e-12)  # at rest: -t*, whatever the band
+        np.testing.assert_allclose(f[[0, 3, 4, 5, 6]], (1.0 - b / size) * one[[0, 3, 4, 5, 6]], rtol=1e-9, atol=1e-300)
+    f = np.asarray(FLUXES["acoustic"](eq, ql, qr, 0, band=jnp.full(1, 1.001 * size)))[:, 0]
+    np.testing.assert_array_equal(f[[0, 3, 4, 5, 6]], 0.0)
+    np.testing.assert_allclose(f[1:3], one[1:3], rtol=1e-12)
+
+
 def test_acoustic_flux_converges_on_the_1d_riemann_problem():
     """The paper's Riemann problem (a shock into loose grains, a rarefaction into compacted ones) with the
     granular model: the acoustic flux converges to the exact solution at first order and is as accurate as

@@ -172,7 +172,8 @@ def build_scheme(cfg: C.CaseConfig, devices: int = 1) -> Scheme:
         strip_cells=strip_cells(cfg) if strips else 0, strip_parts=strip_parts(cfg) if strips else 1,
         damping_time=float(cfg.preparation.damping_time), damping_until=float(cfg.preparation.until),
         gravity_ramp=float(cfg.preparation.gravity_ramp), curl_cleaning=float(n.curl_cleaning),
-        constrained=n.distortion == "constrained", static_bound=n.static_bound, **_friction(cfg),
+        constrained=n.distortion == "constrained", static_bound=n.static_bound, static_band=float(n.static_band),
+        **_friction(cfg),
     )
 
 

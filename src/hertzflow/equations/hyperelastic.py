@@ -403,7 +403,7 @@ class Hyperelastic:
         out += [q[c] * u[axis] for c in self.carried]
         return _pack(q, out)
 
-    def acoustic_flux(self, ql, qr, axis: int, balance=None, bound=None, surface=None):
+    def acoustic_flux(self, ql, qr, axis: int, balance=None, bound=None, surface=None, band=None):
         """Godunov-type flux from the acoustic (traction-velocity) Riemann problem of each face.
 
         Impedances ``Z_k = rho_k (max(c_L, c_R) + |u_nR - u_nL|)`` (``c``: each side's fastest
@@ -445,6 +445,14 @@ class Hyperelastic:
         a discrete equilibrium ``J = 0`` and the faces do not creep, where minmod's clipped extrema
         would make them (docs/ballast.md, "Why"); in a wave the cells' momentum residual makes ``J``
         the larger, and the flux hardly changes.  ``t*`` keeps the reconstructed tractions.
+
+        ``band`` (``numerics.static_band``, balanced first-order faces): per face, the radius ``b`` of a dead band of
+        the traction jump beyond the static balance, ``j = t_R - t_L - balance``: ``u*`` sees ``j (1 - b/|j|)`` where
+        ``|j| > b`` and nothing within it (the vector's length: the same in any frame of the face).  A face is then at
+        rest wherever its cells are and its jump lies within the band, so that static states need no more than
+        that: on a staircase free surface the two free faces of a corner cell each ask for their own traction of
+        its one shear stress, which no state gives exactly (docs/piles.md, "A dead band of the face velocity").
+        ``t*`` is unchanged, and so is the flux wherever ``|j| > b`` but for the band's length.
 
         ``traction_dissipation`` (``theta``, ``numerics.traction_dissipation``): ``u*`` takes ``theta (t_R -
         t_L)``: the static limit is this solver's low-Mach problem (Dellacherie, J. Comput. Phys. 229 (2010);
@@ -494,6 +502,10 @@ class Hyperelastic:
         if bound is not None:  # numerics.static_bound: no more than the jump beyond the static balance
             J, on = bound
             jumps = [jnp.where(on, minmod(jumps[i], J[i]), jumps[i]) for i in range(d)]
+        if band is not None:  # numerics.static_band: a dead band of radius band (the jump vector's length)
+            size = jnp.sqrt(sum(j * j for j in jumps))
+            keep = jnp.where(size > band, 1.0 - band / jnp.where(size > band, size, 1.0), 0.0)
+            jumps = [keep * j for j in jumps]
         if self.traction_dissipation != 1.0:  # numerics.traction_dissipation
             jumps = [self.traction_dissipation * j for j in jumps]
         us = [wL * uL[i] + wR * uR[i] + jnp.where(ok, jumps[i] / safe, 0.0) for i in range(d)]

@@ -182,6 +182,15 @@ class NumericsConfig(_Strict):
         "the creep of a bed under a static load by theta, and damps odd-even modes by as much (0: not at all; "
         "docs/ballast.md, 'The traction weight')",
     )
+    static_band: Annotated[float, Field(ge=0, le=10)] = Field(
+        0.0,
+        description="well-balanced first-order acoustic faces (reconstruction = 'godunov', flux = 'acoustic', "
+        "gravity): a dead band of the traction jump that drives the face velocity, beyond the static balance, of "
+        "radius static_band rho_f |g| dx_a (that many of the face's cell weights): a face whose jump lies within it "
+        "is at rest, and a larger jump is shortened by it; the faces' static states then tolerate a traction "
+        "mismatch of that size, which the staircase surface of a heap needs (docs/piles.md, 'A dead band of the "
+        "face velocity'); 0: off",
+    )
     surface_distortion: Literal["donor", "contact"] = Field(
         "donor",
         description="granular model, flux = 'acoustic': the distortion carried across a face between grains in "
@@ -638,6 +647,12 @@ class CaseConfig(_Strict):
                 isinstance(self.material, GranularMaterialConfig) and self.numerics.flux == "acoustic"):
             raise ValueError(f"numerics.traction_dissipation = {self.numerics.traction_dissipation}: weighs the traction "
                              "jump of the acoustic flux; needs material.model = 'granular' and numerics.flux = 'acoustic'")
+        if self.numerics.static_band > 0 and not (
+                self.numerics.flux == "acoustic" and self.numerics.reconstruction == "godunov"
+                and any(self.physics.gravity) and self.numerics.well_balanced is not False):
+            raise ValueError(f"numerics.static_band = {self.numerics.static_band}: a dead band of the balanced faces' "
+                             "traction jump; needs numerics.flux = 'acoustic', reconstruction = 'godunov', gravity and "
+                             "numerics.well_balanced not false")
         if self.physics.gravity and len(self.physics.gravity) != d:
             raise ValueError(f"physics.gravity = {self.physics.gravity}: needs {d} component(s), one per axis")
         gas = isinstance(self.material, IdealGasMaterialConfig)

@@ -65,8 +65,9 @@ def hll(eq, ql, qr, axis):
 
 
 @register_flux("acoustic")
-def acoustic(eq, ql, qr, axis, balance=None, bound=None, surface=None):
+def acoustic(eq, ql, qr, axis, balance=None, bound=None, surface=None, band=None):
     """The acoustic (traction-velocity) Godunov flux of the granular model (``Hyperelastic.acoustic_flux``);
     ``balance``: the equilibrium traction jump across each face (well-balanced first-order faces);
-    ``surface``: whether the first / last face along ``axis`` is a loaded boundary (interior donor)."""
-    return eq.acoustic_flux(ql, qr, axis, balance, bound, surface)
+    ``surface``: whether the first / last face along ``axis`` is a loaded boundary (interior donor);
+    ``band``: the radius of the dead band of the traction jump in the face velocity (``numerics.static_band``)."""
+    return eq.acoustic_flux(ql, qr, axis, balance, bound, surface, band)

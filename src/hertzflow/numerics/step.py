@@ -81,6 +81,9 @@ class Scheme:
     #: with ``lateral_balance``: walls carry the half cell of the lateral stress gradients between them and the
     #: edge cell's centre (``numerics.lateral_walls``; ``_balanced_faces``)
     lateral_walls: bool = static(False)
+    #: the dead band of the balanced faces' traction jump, in face cell weights ``rho_f |g| dx_a``
+    #: (``numerics.static_band``; 0: off; ``_balanced_faces``)
+    static_band: float = 0.0
     #: parabolic cleaning of curl A (granular model, ``numerics.curl_cleaning``): the diffusion number
     #: ``nu dt / h^2`` of ``dA_i/dt = -nu curl curl A_i`` per step, ``h`` the smallest cell size (0: off)
     curl_cleaning: float = 0.0
@@ -93,13 +96,14 @@ class Scheme:
     ramp_on: bool = static(False)
     friction_on: bool = static(False)
     curl_on: bool = static(False)
+    band_on: bool = static(False)
 
     def __post_init__(self):
         # from concrete values only: inside a jitted function the leaves are tracers, and the flags
         # come with the tree structure
         for flag, value in (("vacuum_on", self.vacuum_fraction), ("damping_on", self.damping_time),
                             ("ramp_on", self.gravity_ramp), ("friction_on", self.loose_friction),
-                            ("curl_on", self.curl_cleaning)):
+                            ("curl_on", self.curl_cleaning), ("band_on", self.static_band)):
             if isinstance(value, (int, float)):
                 object.__setattr__(self, flag, value > 0.0)
 
@@ -323,7 +327,7 @@ def _divergence_fluxes(scheme, eq, w, dt, dx, q=None, kinds=None):
                 f, extra = _balanced_faces(eq, numflux, ql, qr, a, dx[a], kinds[a],
                                            None if lateral is None else lateral[a], carry, surfaces[a],
                                            resting=resting, side=scheme.friction_side, walls=scheme.lateral_walls,
-                                           dt=dt)
+                                           dt=dt, band=scheme.static_band if scheme.band_on else None)
                 rhs = rhs + extra
             else:
                 f = numflux(eq, ql, qr, a, **({"surface": surfaces[a]} if any(surfaces[a]) else {}))
@@ -496,7 +500,7 @@ def _loose_runs(eq, w, axis, side, stack=True, dt=0.0):
 
 
 def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral, carry, surface=(False, False), resting=None,
-                    side=-1, walls=False, dt=0.0):
+                    side=-1, walls=False, dt=0.0, band=None):
     """Well-balanced first-order faces along gravity axis ``a`` (acoustic flux, ``numerics.well_balanced``).
 
     Cell centres are ``h`` apart, so a column at rest has the traction jump ``J = -rho_f g_a h``
@@ -524,6 +528,9 @@ def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral, carry, surface=(F
     one-sided one (``t*_R = t*_L + J``: the load, or zero), and the face carries the edge cell's weight
     ``rho g``.  Measured, with a full cell of the mean density there: any load on the ballast bed, down
     to 1 mPa, pressed it with about 80 Pa.
+
+    ``band`` (``numerics.static_band``): the radius of the face velocity's dead band, in the face's cell weights
+    ``rho_f |g| hf`` (``Hyperelastic.acoustic_flux``), on the faces that carry a static jump.
     """
     g = eq.gravity[a]
     n_f = ql.shape[a + 1]
@@ -560,7 +567,10 @@ def _balanced_faces(eq, numflux, ql, qr, a, h, kinds, lateral, carry, surface=(F
             lat = LIMITERS["minmod"](lat, rest)
             balance.append(jnp.where(applied, weight + lat, 0.0))
         balance = tuple(balance)
-    f = numflux(eq, ql, qr, a, balance=balance, surface=surface)  # the acoustic flux: it takes both
+    if band is not None:
+        g_abs = jnp.sqrt(sum(g_i * g_i for g_i in eq.gravity))
+        band = jnp.where(applied, band * rho_f * g_abs * hf, 0.0)
+    f = numflux(eq, ql, qr, a, balance=balance, surface=surface, band=band)  # the acoustic flux: it takes both
     if resting is not None:  # the face traction at rest is the support's one-sided one: t* = t_sup + its half cell
         for i in range(eq.dim):
             if balance[i] is not None:
@@ -641,8 +651,16 @@ def _hold_vacuum(scheme, eq, q, src):
 VACUUM_BAND = 1.0e-3
 
 
+#: with ``numerics.static_band``, cells up to this many vacuum fractions are held: the band rests the faces of a
+#: free surface, and the near-vacuum cells beside them, which their grains no longer fill, took the faces' static
+#: tractions on their own mass (measured, the 30 degree heap of docs/piles.md: 100-1000 m/s at 1-20 vacuum
+#: fractions, and at most 8 m/s with this hold)
+BAND_HOLD = 100.0
+
+
 def _held(scheme, eq, q):
-    return q[0] <= scheme.vacuum_fraction * (1.0 + VACUUM_BAND) * eq.material.grain_density
+    excess = BAND_HOLD if scheme.band_on else 1.0 + VACUUM_BAND
+    return q[0] <= scheme.vacuum_fraction * excess * eq.material.grain_density
 
 
 def gravity_source(scheme, eq, q, kinds, dx):
