@@ -71,6 +71,7 @@ def main():
     surface_flips()
     drag_limit(FIG / "drag_limit.png")
     slope_and_heap_under_drag()
+    static_band(FIG / "static_band.png")
     collapse_shipped_set(FIG / "collapse_shipped_set.png")
     heaps_on_slump_faces(FIG / "heaps_on_slump_faces.png")
     heaps_first_order(FIG / "heaps_first_order.png")
@@ -1324,6 +1325,62 @@ def slope_and_heap_under_drag(angle=30.0, heap_cells=None):
         print(f"{angle:g} degree heap at 3 s, {float(ds.time[k]):.1f} s under the 0.05 ms drag: unbalanced force "
               f"next to a loose cell, other cells in contact (median over g): "
               f"{', '.join(f'{x:.4f}' for x in _imbalance(repose.conserved_state(eq, ds.isel(time=k)), heap))}")
+
+
+STATIC_BAND_HEAPS = {  # label: (angle, overrides, end): the heaps of docs/piles.md, "A dead band of the face velocity"
+    "30 degrees, no band": (30.0, [], 10.0),
+    "30 degrees, static_band 0.5": (30.0, ["numerics.static_band=0.5"], 10.0),
+    "50 degrees, static_band 0.5": (50.0, ["numerics.static_band=0.5"], 20.0),
+}
+
+
+def static_band(path, heaps=None):
+    """Heaps of the shipped set (96 x 24, with ``"stack"`` and ``lateral_walls``) with and without the dead band of
+    the face velocity (``STATIC_BAND_HEAPS``): per heap the rms speed of the grains in contact at 1, 3 and the end,
+    their kinetic energy, that of the loose cells and that of the dust against the run's peak at the end, the
+    fastest near-vacuum cell and the flank, printed; the speeds and the flanks against time drawn (docs/piles.md,
+    "A dead band of the face velocity"; about 12 minutes on 2 cores).  ``heaps``: the datasets by label, if
+    computed.  Returns them."""
+    import matplotlib.pyplot as plt
+
+    case = ROOT / "examples" / "repose_ballast_2d.toml"
+    options = ["numerics.resting_weight='stack'", "numerics.lateral_walls=true", "time.stop_kinetic_energy=1e-30"]
+    if heaps is None:
+        heaps = {}
+        for label, (angle, over, end) in STATIC_BAND_HEAPS.items():
+            heap = ['initial.shape="heap"', f"initial.angle={angle}", "initial.height=0.2"] + options + over
+            heaps[label] = run(case, heap + [f"time.end={end}", f"time.outputs={int(2 * end)}"])
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4))
+    for i, (label, ds) in enumerate(heaps.items()):
+        t = ds.time.values
+        rms = 1e3 * np.array([repose.contact_speed(ds, k)[0] for k in range(len(t))])
+        flank = np.array([repose.angle_of_repose(*repose.deposit(ds, 1, [0.0], 0.3, time=k)).angle
+                          for k in range(len(t))])
+        last = ds.isel(time=-1)
+        alpha, contact = last.volume_fraction.values, last.pressure.values > 0.0
+        ke = 0.5 * last.density.values * (last.velocity_x.values ** 2 + last.velocity_y.values ** 2)
+        cell = float(ds.x[1] - ds.x[0]) * float(ds.y[1] - ds.y[0])
+        peak = float(ds.attrs["kinetic_energy_peak"])  # over every step, not the snapshots
+        shares = [ke[m].sum() * cell / peak for m in (contact, ~contact & (alpha >= 1e-3), ~contact & (alpha < 1e-3))]
+        near_vacuum = np.hypot(ds.velocity_x, ds.velocity_y).where(ds.volume_fraction < 1e-3).max(("x", "y")).values
+        at = [int(np.argmin(np.abs(t - x))) for x in (1.0, 3.0)]
+        print(f"{label}: rms speed of the grains in contact at 1, 3, {t[-1]:g} s: "
+              f"{', '.join(f'{rms[k]:.4f}' for k in at + [-1])} mm/s; kinetic energy at the end, of the peak: in "
+              f"contact {shares[0]:.1e}, loose {shares[1]:.1e}, dust {shares[2]:.1e}; fastest near-vacuum cell "
+              f"{np.nanmax(near_vacuum):.2f} m/s (at {t[int(np.nanargmax(near_vacuum))]:g} s); flank "
+              f"{', '.join(f'{t[k]:g} s {flank[k]:.2f}' for k in range(1, len(t), 2))} degrees")
+        ax.semilogy(t[1:], rms[1:], color=f"C{i}", label=label)
+        bx.plot(t[1:], flank[1:], color=f"C{i}", label=label)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("grains in contact: rms speed [mm/s]")
+    bx.set_xlabel("time [s]")
+    bx.set_ylabel("flank [degrees]")
+    ax.set_title("heaps of the shipped set, 96 x 24, 'stack', lateral_walls", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return heaps
 
 
 def _surface_classes(snap, acc, label):

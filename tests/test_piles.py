@@ -1194,7 +1194,9 @@ def test_infinite_slope_of_the_shipped_set_is_a_static_state_under_a_drag_shorte
                    "balance, 'stack' and lateral_walls) creeps at 0.11 mm/s at 3 s; under the drag shorter than a step "
                    "the median unbalanced force of its cells in contact away from its staircase surface grows from "
                    "0.0034 g to 0.09 g in 0.5 s, where the infinite slope at the same angle stays at 6e-6 g "
-                   "(docs/piles.md, 'The deposit under a drag shorter than a time step')")
+                   "(docs/piles.md, 'The deposit under a drag shorter than a time step'); with numerics.static_band "
+                   "= 0.5 it comes to rest without drag (test below), but continued from 10 s under this drag its "
+                   "force still grows, from 1e-4 g to 0.014-0.018 g ('A dead band of the face velocity')")
 def test_heap_below_the_shipped_sets_angle_settles_under_a_drag_shorter_than_a_time_step(tmp_path):
     """A 30 degree heap of the shipped set (9 degrees below its slump's angle) with the balanced faces' static-state
     options, run for 3 s and continued for 0.5 s under the drag shorter than a step, settles as the infinite slope
@@ -1212,6 +1214,31 @@ def test_heap_below_the_shipped_sets_angle_settles_under_a_drag_shorter_than_a_t
     snap, acc = repose.unbalanced_force(case, repose.conserved_state(eq, ds.isel(time=-1)), heap)
     contact, surface = repose.surface_contact(snap)
     assert np.median(acc[contact & ~surface]) < 1e-3
+
+
+@pytest.mark.slow
+def test_heap_below_the_shipped_sets_angle_comes_to_rest_with_a_dead_band_of_the_face_velocity(tmp_path):
+    """With ``numerics.static_band = 0.5`` (and the balanced faces' static-state options of the test above), the
+    30 degree heap of the shipped set comes to rest where it creeps without: over 10 s the rms speed of its grains
+    in contact falls below 0.01 mm/s and below 0.3 of its value at 1 s (measured 0.033 and 0.0057 mm/s; without
+    the band 0.16 mm/s at 1 s and 0.072 at 10 s), their kinetic energy falls below 1e-6 of the run's peak (2.5e-8;
+    4.1e-6 without), and no near-vacuum cell beside the rested free faces runs away (below 50 m/s in every
+    snapshot; measured at most 26 m/s, 150-180 m/s without ``BAND_HOLD``). The dust falling off the staircase at
+    sqrt(g dy) keeps the whole heap's kinetic energy above the settling criterion (docs/piles.md, "A dead band of
+    the face velocity"; about 4 minutes here)."""
+    from conftest import EXAMPLES
+
+    case = EXAMPLES / "repose_ballast_2d.toml"
+    heap = ['initial.shape="heap"', "initial.angle=30.0", "initial.height=0.2", "numerics.resting_weight='stack'",
+            "numerics.lateral_walls=true", "numerics.static_band=0.5", "time.stop_kinetic_energy=1e-30"]
+    ds = Simulation.from_case(case, heap + ["time.end=10.0", "time.outputs=10"]).run(output=tmp_path)
+    rms = [repose.contact_speed(ds, k)[0] for k in range(1, 11)]
+    assert rms[-1] < 1e-5 and rms[-1] < 0.3 * rms[0], rms
+    cell = float(ds.x[1] - ds.x[0]) * float(ds.y[1] - ds.y[0])
+    left = repose.kinetic_energy_left(ds, 0.3, cell)
+    assert left["kinetic_energy_last_contact_relative"] < 1e-6, left
+    speed = np.hypot(ds.velocity_x, ds.velocity_y).where(ds.volume_fraction < 1e-3)
+    assert float(speed.max()) < 50.0
 
 
 @pytest.mark.slow

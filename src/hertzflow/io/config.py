@@ -188,8 +188,9 @@ class NumericsConfig(_Strict):
         "gravity): a dead band of the traction jump that drives the face velocity, beyond the static balance, of "
         "radius static_band rho_f |g| dx_a (that many of the face's cell weights): a face whose jump lies within it "
         "is at rest, and a larger jump is shortened by it; the faces' static states then tolerate a traction "
-        "mismatch of that size, which the staircase surface of a heap needs (docs/piles.md, 'A dead band of the "
-        "face velocity'); 0: off",
+        "mismatch of that size, which the staircase surface of a heap needs; measured, a 30 degree heap then comes "
+        "to rest, and heaps of 50 and 60 degrees stand too (docs/piles.md, 'A dead band of the face velocity'); "
+        "0: off",
     )
     surface_distortion: Literal["donor", "contact"] = Field(
         "donor",

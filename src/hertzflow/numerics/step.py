@@ -654,7 +654,7 @@ VACUUM_BAND = 1.0e-3
 #: with ``numerics.static_band``, cells up to this many vacuum fractions are held: the band rests the faces of a
 #: free surface, and the near-vacuum cells beside them, which their grains no longer fill, took the faces' static
 #: tractions on their own mass (measured, the 30 degree heap of docs/piles.md: 100-1000 m/s at 1-20 vacuum
-#: fractions, and at most 8 m/s with this hold)
+#: fractions, and at most 26 m/s with this hold)
 BAND_HOLD = 100.0
 
 
