@@ -1242,6 +1242,26 @@ def test_heap_below_the_shipped_sets_angle_comes_to_rest_with_a_dead_band_of_the
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="measured (2026-12-25): with numerics.static_band = 0.5 a 60 degree heap of the "
+                   "shipped set does not slump: its fitted flank stays at 59.5-65.5 degrees over 20 s. Its faces rest, "
+                   "and the static yield lets the stress ratio reach q/p = 1.01, a tension that holds it; with a static "
+                   "yield of 0.0401 (q/p 0.81) it fails towards 40 degrees, but then the 30 degree heap creeps "
+                   "(docs/piles.md, 'A dead band of the face velocity')")
+def test_heap_above_the_shipped_sets_angle_slumps_with_a_dead_band_of_the_face_velocity(tmp_path):
+    """The other half of the pile-stability case with the dead band that brings the 30 degree heap to rest (test
+    above): a 60 degree heap of the shipped set, with the same options, slumps over 20 s to within 3 degrees of
+    the slump's 39 (about 6 minutes here)."""
+    from conftest import EXAMPLES
+
+    case = EXAMPLES / "repose_ballast_2d.toml"
+    heap = ['initial.shape="heap"', "initial.angle=60.0", "initial.height=0.2", "numerics.resting_weight='stack'",
+            "numerics.lateral_walls=true", "numerics.static_band=0.5", "time.stop_kinetic_energy=1e-30"]
+    ds = Simulation.from_case(case, heap + ["time.end=20.0", "time.outputs=20"]).run(output=tmp_path)
+    flank = repose.angle_of_repose(*repose.deposit(ds, 1, [0.0], 0.3, time=-1)).angle
+    assert abs(flank - 39.0) < 3.0, flank
+
+
+@pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="measured (2026-12-25): under the drag shorter than a step, with the lateral "
                    "balance, numerics.resting_weight = 'stack' and lateral_walls, the median unbalanced force of the "
                    "deposit's cells in contact away from its surface grows from 0.0028 g to 0.028 g at 0.1 s and 0.039 "
