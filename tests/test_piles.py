@@ -1216,6 +1216,13 @@ def test_heap_below_the_shipped_sets_angle_settles_under_a_drag_shorter_than_a_t
     assert np.median(acc[contact & ~surface]) < 1e-3
 
 
+def _heap_with_a_dead_band(angle):
+    """The overrides of a heap of ``angle`` degrees of the shipped set with ``numerics.static_band = 0.5``, ``"stack"``
+    and ``lateral_walls``, run without the settling stop (docs/piles.md, "A dead band of the face velocity")."""
+    return ['initial.shape="heap"', f"initial.angle={angle}", "initial.height=0.2", "numerics.resting_weight='stack'",
+            "numerics.lateral_walls=true", "numerics.static_band=0.5", "time.stop_kinetic_energy=1e-30"]
+
+
 @pytest.mark.slow
 def test_heap_below_the_shipped_sets_angle_comes_to_rest_with_a_dead_band_of_the_face_velocity(tmp_path):
     """With ``numerics.static_band = 0.5`` (and the balanced faces' static-state options of the test above), the
@@ -1229,8 +1236,7 @@ def test_heap_below_the_shipped_sets_angle_comes_to_rest_with_a_dead_band_of_the
     from conftest import EXAMPLES
 
     case = EXAMPLES / "repose_ballast_2d.toml"
-    heap = ['initial.shape="heap"', "initial.angle=30.0", "initial.height=0.2", "numerics.resting_weight='stack'",
-            "numerics.lateral_walls=true", "numerics.static_band=0.5", "time.stop_kinetic_energy=1e-30"]
+    heap = _heap_with_a_dead_band(30.0)
     ds = Simulation.from_case(case, heap + ["time.end=10.0", "time.outputs=10"]).run(output=tmp_path)
     rms = [repose.contact_speed(ds, k)[0] for k in range(1, 11)]
     assert rms[-1] < 1e-5 and rms[-1] < 0.3 * rms[0], rms
@@ -1254,8 +1260,7 @@ def test_heap_above_the_shipped_sets_angle_slumps_with_a_dead_band_of_the_face_v
     from conftest import EXAMPLES
 
     case = EXAMPLES / "repose_ballast_2d.toml"
-    heap = ['initial.shape="heap"', "initial.angle=60.0", "initial.height=0.2", "numerics.resting_weight='stack'",
-            "numerics.lateral_walls=true", "numerics.static_band=0.5", "time.stop_kinetic_energy=1e-30"]
+    heap = _heap_with_a_dead_band(60.0)
     ds = Simulation.from_case(case, heap + ["time.end=20.0", "time.outputs=20"]).run(output=tmp_path)
     flank = repose.angle_of_repose(*repose.deposit(ds, 1, [0.0], 0.3, time=-1)).angle
     assert abs(flank - 39.0) < 3.0, flank
